@@ -1,0 +1,120 @@
+"""Build a project FMU with pythonfmu and complete its model description.
+
+:func:`build_fmu` runs :class:`pythonfmu.FmuBuilder`, bundling the project
+packages as resources and adding ``resources/requirements.txt``, then rewrites
+``modelDescription.xml`` inside the archive with
+:func:`crane_fmi.model_description.complete_model_description`.
+"""
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Iterable, Optional, Sequence, Union
+
+from pythonfmu.builder import FmuBuilder
+from pythonfmu.fmi2slave import Fmi2Slave
+
+from .model_description import complete_model_description
+
+PathLike = Union[str, Path]
+FMU_SRC = Path(__file__).resolve().parent.parent
+#: Packages every project FMU carries in ``resources/``.
+DEFAULT_PROJECT_PACKAGES = (FMU_SRC / "crane_fmi", FMU_SRC / "crane_parts")
+
+
+def load_slave_class(slave_script: PathLike) -> type:
+    """Import ``slave_script`` and return its (unique, most derived) ``Fmi2Slave`` class."""
+    script = Path(slave_script).resolve()
+    module_name = script.stem
+    module = sys.modules.get(module_name)
+    if module is None or Path(getattr(module, "__file__", "")).resolve() != script:
+        spec = importlib.util.spec_from_file_location(module_name, script)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    classes = [c for _, c in inspect.getmembers(module, inspect.isclass)
+               if issubclass(c, Fmi2Slave) and not inspect.isabstract(c)
+               and c.__module__ == module.__name__]
+    if len(classes) != 1:
+        raise ValueError(f"{script}: expected exactly one Fmi2Slave class, found {classes}")
+    return classes[0]
+
+
+def _ignore_caches(directory, names):
+    return [n for n in names if n == "__pycache__" or n.endswith(".pyc")]
+
+
+def build_fmu(slave_script: PathLike, dest_dir: PathLike,
+              project_files: Optional[Iterable[PathLike]] = None,
+              requirements: Sequence[str] = ("numpy", "scipy"),
+              quiet: bool = False) -> Path:
+    """Build one FMU into ``dest_dir`` and return the path of the ``.fmu`` file.
+
+    Parameters
+    ----------
+    slave_script : path
+        Python file defining one ``TableSlave``/``Fmi2Slave`` class.  Its stem is
+        the slave module name inside the FMU and must be unique across the
+        project's FMUs (two FMUs with the same slave module name cannot be
+        loaded into one process).
+    dest_dir : path
+        Output directory (created if missing).  The FMU is named after the
+        class's ``modelName`` (the class name); an existing file is replaced.
+    project_files : iterable of path, optional
+        Packages or files copied to ``resources/``; default
+        :data:`DEFAULT_PROJECT_PACKAGES`.
+    requirements : sequence of str
+        Lines of ``resources/requirements.txt`` (Python packages the host's
+        interpreter must provide).
+    quiet : bool
+        If False, print where the FMU went and its contents.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    script = Path(slave_script).resolve()
+    dest_dir = Path(dest_dir).resolve()
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    slave_class = load_slave_class(script)
+    table = getattr(slave_class, "variable_table")
+    start, stop, step = getattr(slave_class, "default_experiment_values", (0.0, 10.0, 1e-3))
+    packages = [Path(p).resolve() for p in (project_files if project_files is not None
+                                              else DEFAULT_PROJECT_PACKAGES)]
+
+    with tempfile.TemporaryDirectory(prefix="crane_fmu_") as tmp:
+        staging = Path(tmp)
+        staged = []
+        for package in packages:  # stage without caches so the archive is reproducible
+            target = staging / package.name
+            if package.is_dir():
+                import shutil
+                shutil.copytree(package, target, ignore=_ignore_caches)
+            else:
+                target.write_bytes(package.read_bytes())
+            staged.append(target)
+        req = staging / "requirements.txt"
+        req.write_text("".join(f"{line}\n" for line in requirements))
+        staged.append(req)
+        fmu_path = Path(FmuBuilder.build_FMU(script, dest=dest_dir, project_files=staged))
+
+    with zipfile.ZipFile(fmu_path) as zf:
+        entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    entries["modelDescription.xml"] = complete_model_description(
+        entries["modelDescription.xml"], table,
+        description=(slave_class.__doc__ or "").strip().splitlines()[0] if slave_class.__doc__ else None,
+        default_experiment={"startTime": start, "stopTime": stop, "stepSize": step})
+    tmp_path = fmu_path.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp_path, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(entries):
+            zf.writestr(name, entries[name])
+    tmp_path.replace(fmu_path)
+
+    if not quiet:
+        print(f"built {fmu_path}")
+        for name in sorted(entries):
+            print(f"  {name} ({len(entries[name])} bytes)")
+    return fmu_path
