@@ -60,6 +60,7 @@ SI_UNITS: Dict[str, UnitDefinition] = {u.name: u for u in [
     _unit("m3/s", "VolumeFlowRate", m=3, s=-1),
     _unit("kg/m3", "Density", kg=1, m=-3),
     _unit("1/s", "Frequency", s=-1),
+    _unit("m3/(s.Pa)", "FlowConductance", kg=-1, m=4, s=1),
     _unit("1/rad", "InverseAngle", rad=-1),
     _unit("1/(rad.s)", "InverseAngleTime", rad=-1, s=-1),
 ]}

@@ -1,0 +1,40 @@
+"""pythonfmu slave of the LuffHydraulics FMU (thin adapter over crane_parts.luff_hydraulics)."""
+from pythonfmu.fmi2slave import Fmi2Slave
+
+from crane_fmi.slave_base import TableSlave
+from crane_fmi.tables.luff_hydraulics import PARAMETERS, TABLE
+from crane_parts.luff_hydraulics import LuffHydraulics as LuffHydraulicsModel
+from crane_parts.luff_hydraulics import LuffHydraulicsParameters
+
+
+class LuffHydraulics(TableSlave, Fmi2Slave):
+    """Luffing cylinder with proportional 4/3 valve, chamber pressure dynamics and load holding."""
+
+    variable_table = TABLE
+    default_experiment_values = (0.0, 10.0, 1e-3)
+
+    def initialize_model(self, parameters):
+        fields = {field: parameters[name] for name, (field, *_rest) in PARAMETERS.items()}
+        self.model = LuffHydraulicsModel(LuffHydraulicsParameters(**fields))
+        self.i_in = self.indices(["cylinder.position", "cylinder.velocity", "valve.command"])
+        self.i_out = self.indices(["cylinder.force", "chamber.pressure_a", "chamber.pressure_b",
+                                   "valve.flow", "valve.spool"])
+        velocity = self.values[self.i_in[1]]
+        self.state = self.model.initial_state(velocity)
+        self._write_outputs(velocity)
+
+    def _write_outputs(self, velocity):
+        s = self.state
+        self.values[self.i_out] = (self.model.force(s, velocity), s[1], s[2],
+                                   self.model.valve_flow(s), s[0])
+
+    def advance(self, time, step_size):
+        position, velocity, command = self.values[self.i_in].tolist()
+        self.state = self.model.step(self.state, position, velocity, command, step_size)
+        self._write_outputs(velocity)
+
+    def get_model_state(self):
+        return self.state
+
+    def set_model_state(self, state):
+        self.state = state

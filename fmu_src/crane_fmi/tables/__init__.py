@@ -1,0 +1,1 @@
+"""Variable tables of the project's FMUs (importable without pythonfmu)."""
