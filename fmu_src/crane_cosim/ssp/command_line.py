@@ -1,0 +1,79 @@
+"""Command line of the SSP runner: ``ssp run FILE.ssp`` and ``ssp check FILE.ssp``.
+
+Exit status: 0 on success, 2 for a malformed package or bad options
+(``error: <message>`` on one line), 1 when an FMU fails during the run,
+130 when interrupted (the CSV holds every completed step).
+"""
+
+import argparse
+import sys
+
+from .errors import SimulationInterrupted, SSPError
+from .masters import MASTERS
+from .runner import ENGINES, run_ssp
+
+
+def build_parser():
+    """The argparse parser of the ``ssp`` command."""
+    parser = argparse.ArgumentParser(prog="ssp", description="Run SSP 1.0 packages on fmpy or Ecos.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="simulate a .ssp archive or unpacked package directory")
+    run.add_argument("package", help="FILE.ssp or a directory with SystemStructure.ssd")
+    run.add_argument("--engine", choices=ENGINES, default="fmpy")
+    run.add_argument("--master", choices=MASTERS, default="jacobi",
+                     help="coupling algorithm; gauss-seidel steps components in ssd order")
+    run.add_argument("--step", type=float, help="macro step size [s] (default: package annotation)")
+    run.add_argument("--stop", type=float, help="stop time [s] (default: ssd:DefaultExperiment)")
+    run.add_argument("--parameter-set", help="apply only this ssv:ParameterSet")
+    run.add_argument("--output", "-o", help="CSV result file")
+    run.add_argument("--variable", action="append", dest="variables", metavar="COMPONENT.VARIABLE",
+                     help="also record this variable (repeatable)")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    check = commands.add_parser("check", help="validate a package without simulating")
+    check.add_argument("package")
+    check.add_argument("--parameter-set")
+    return parser
+
+
+def _check(arguments):
+    from .ssd_reader import open_package
+    from .validation import plan_system
+
+    plan = plan_system(open_package(arguments.package), arguments.parameter_set)
+    print(f"{arguments.package}: {len(plan.components)} components, {len(plan.connections)} connections: ok")
+
+
+def main_ssp(argv=None):
+    """Run the ``ssp`` command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
+    arguments = build_parser().parse_args(argv)
+    try:
+        if arguments.command == "check":
+            _check(arguments)
+            return 0
+        result = run_ssp(arguments.package, engine=arguments.engine, master=arguments.master,
+                         step=arguments.step, stop=arguments.stop, parameter_set=arguments.parameter_set,
+                         output=arguments.output, variables=arguments.variables,
+                         progress=not arguments.no_progress)
+    except SSPError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except SimulationInterrupted as interruption:
+        print(f"interrupted: {interruption}", file=sys.stderr)
+        return 130
+    except Exception as error:  # an FMU or engine failing mid-run
+        print(f"error: {type(error).__name__}: {' '.join(str(error).split())}", file=sys.stderr)
+        return 1
+    where = f" to {arguments.output}" if arguments.output else ""
+    print(f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s{where}")
+    return 0

@@ -1,0 +1,187 @@
+"""Running a package in Ecos (PyPI ``ecospy``), the independent SSP engine.
+
+Ecos 0.7 reads SSP 1.0 with a narrow parser, so the engine writes an
+*Ecos-ready* copy of the package (a directory, which Ecos accepts in
+place of an archive) and lets Ecos parse that:
+
+* literal ``ssd:``/``ssc:``/``ssv:`` prefixes (Ecos matches element names
+  as text, not by namespace) and ``version="1.0"``;
+* a flat system, connectors typed with ``ssc:Real`` etc.;
+* every connection transformation as ``ssc:LinearTransformation`` with both
+  ``factor`` and ``offset`` written (Ecos defaults a missing factor to 0);
+  ``ssc:UnitConversion`` is turned into its factor and offset;
+* Ecos does not read ``.ssm`` mappings nor apply several bindings, so the
+  parameters resolved by :func:`~crane_cosim.ssp.validation.plan_system`
+  (mappings, transformations and the chosen parameter set applied) go into
+  one inline ``ssv:ParameterSet`` named :data:`ECOS_PARAMETER_SET`, which
+  is passed to ``EcosSimulation.init``.
+
+Ecos's ``fixed_step_algorithm`` is a Jacobi scheme: every instance sets its
+inputs, steps and reads its outputs, then all connections are transferred.
+The run is driven with ``step(1)`` per macro step rather than
+``step_until`` (whose ``while t < t_end`` loop on an accumulated time can
+take one step too many); Ecos's own clock accumulates ``t += h``, but the
+result rows carry the exact grid times of the runner.
+"""
+
+import os
+import tempfile
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import SSPError
+
+ECOS_PARAMETER_SET = "resolved"
+"""Name of the single parameter set in the Ecos-ready package."""
+
+_NAMESPACES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+
+
+def _element(parent, prefixed_tag, **attributes):
+    prefix, tag = prefixed_tag.split(":")
+    node = etree.SubElement(parent, f"{{{_NAMESPACES[prefix]}}}{tag}")
+    for key, value in attributes.items():
+        node.set(key, value)
+    return node
+
+
+def _value_text(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def ecos_ready_ssd(plan):
+    """The SystemStructure.ssd that Ecos 0.7 parses as intended.
+
+    Parameters
+    ----------
+    plan : SystemPlan
+
+    Returns
+    -------
+    lxml.etree._ElementTree
+    """
+    structure = plan.structure
+    root = etree.Element(f"{{{_NAMESPACES['ssd']}}}SystemStructureDescription", nsmap=_NAMESPACES)
+    root.set("name", structure.name or "system")
+    root.set("version", "1.0")
+    system = _element(root, "ssd:System", name=structure.system_name or "system")
+    elements = _element(system, "ssd:Elements")
+    for name, component in structure.components.items():
+        node = _element(elements, "ssd:Component", name=name, source=component.source)
+        connectors = _element(node, "ssd:Connectors")
+        variables = plan.components[name].variables
+        for connector in component.connectors.values():
+            kind = "input" if connector.kind == "inout" else connector.kind
+            child = _element(connectors, "ssd:Connector", name=connector.name, kind=kind)
+            _element(child, f"ssc:{variables[connector.name].type}")
+        parameters = plan.components[name].parameters
+        if parameters:
+            bindings = _element(node, "ssd:ParameterBindings")
+            values = _element(_element(bindings, "ssd:ParameterBinding"), "ssd:ParameterValues")
+            parameter_set = _element(values, "ssv:ParameterSet", version="1.0", name=ECOS_PARAMETER_SET)
+            listed = _element(parameter_set, "ssv:Parameters")
+            for parameter in parameters:
+                type_name = variables[parameter.variable].type
+                entry = _element(listed, "ssv:Parameter", name=parameter.variable)
+                _element(entry, f"ssv:{type_name}", value=_value_text(parameter.value))
+    connections = _element(system, "ssd:Connections")
+    for connection in plan.connections:
+        node = _element(connections, "ssd:Connection", startElement=connection.start_component,
+                        startConnector=connection.start_variable.name, endElement=connection.end_component,
+                        endConnector=connection.end_variable.name)
+        if connection.transformation is not None:
+            _element(node, "ssc:LinearTransformation", factor=repr(float(connection.transformation.factor)),
+                     offset=repr(float(connection.transformation.offset)))
+    experiment = structure.default_experiment
+    attributes = {"startTime": repr(float(experiment.start_time))}
+    if experiment.stop_time is not None:
+        attributes["stopTime"] = repr(float(experiment.stop_time))
+    _element(root, "ssd:DefaultExperiment", **attributes)
+    return etree.ElementTree(root)
+
+
+def write_ecos_package(plan, directory):
+    """Write the Ecos-ready package into ``directory`` (FMUs are symlinked).
+
+    Returns
+    -------
+    pathlib.Path
+        The package directory.
+    """
+    directory = Path(directory)
+    for component in plan.structure.components.values():
+        target = directory / component.source
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if not target.exists():
+            os.symlink(Path(component.fmu_path).resolve(), target)
+    ecos_ready_ssd(plan).write(str(directory / "SystemStructure.ssd"), xml_declaration=True,
+                               encoding="UTF-8", pretty_print=True)
+    return directory
+
+
+class EcosEngine:
+    """Runs a :class:`~crane_cosim.ssp.validation.SystemPlan` in Ecos.
+
+    Parameters
+    ----------
+    plan : SystemPlan
+    recorded : sequence of str
+        ``'Component.variable'`` names read after each step.
+    step_size : float
+        Macro step size given to ``EcosSimulation``.
+    """
+
+    def __init__(self, plan, recorded, step_size):
+        try:
+            from ecospy import EcosLib, EcosSimulation
+        except ImportError as error:
+            raise SSPError(f"the Ecos engine needs ecospy ({error})") from None
+        EcosLib.set_log_level("warn")
+        self.plan = plan
+        self.recorded = list(recorded)
+        self._types = {}
+        for full_name in self.recorded:
+            component, variable = full_name.split(".", 1)
+            self._types[full_name] = plan.components[component].variables[variable].type
+        self._directory = tempfile.TemporaryDirectory(prefix="ecos_ssp_")
+        package = write_ecos_package(plan, self._directory.name)
+        try:
+            self.simulation = EcosSimulation(step_size, ssp_path=str(package))
+        except Exception as error:
+            raise SSPError(f"Ecos could not load the package: {error}") from None
+        self._has_parameters = any(component.parameters for component in plan.components.values())
+
+    def read_recorded(self):
+        """Values of the recorded variables as Ecos holds them."""
+        getters = {"Real": self.simulation.get_real, "Integer": self.simulation.get_integer,
+                   "Enumeration": self.simulation.get_integer, "Boolean": self.simulation.get_bool,
+                   "String": self.simulation.get_string}
+        return {name: getters[self._types[name]](name) for name in self.recorded}
+
+    def initialize(self, start_time, stop_time):
+        """``EcosSimulation.init`` with the resolved parameter set."""
+        self.simulation.init(start_time, ECOS_PARAMETER_SET if self._has_parameters else None)
+        return self.read_recorded()
+
+    def step(self, time, step_size):
+        """One Ecos step (``step(1)``); ``time`` and ``step_size`` are Ecos's own."""
+        self.simulation.step(1)
+        return self.read_recorded()
+
+    def close(self):
+        """Terminate and free the Ecos simulation, remove the package copy."""
+        simulation = getattr(self, "simulation", None)
+        if simulation is not None:
+            try:
+                simulation.terminate()
+            finally:
+                simulation.free()
+                self.simulation = None
+        self._directory.cleanup()

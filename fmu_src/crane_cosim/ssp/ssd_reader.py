@@ -1,0 +1,277 @@
+"""Reading an SSP 1.0 package: SystemStructure.ssd, its .ssv and .ssm files.
+
+:func:`open_package` accepts a ``.ssp`` archive (extracted into a temporary
+directory that lives as long as the returned :class:`SystemStructure`) or an
+unpacked directory.  Only flat systems (FMU components directly under the
+root system) are supported.
+"""
+
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import SSPError
+from .parameter_files import (SSC, SSM, SSV, ParameterBinding, load_xml,
+                              parse_parameter_mapping, parse_parameter_set)
+from .units import LinearTransformation, Unit, UnitConversion
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+STEP_SIZE_ANNOTATION = "org.truck-crane-fmu.cosimulation"
+"""Annotation type under ``ssd:DefaultExperiment`` whose element carries ``stepSize``."""
+
+CONNECTOR_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+
+
+@dataclass
+class Connector:
+    """An ``ssd:Connector`` of a component."""
+
+    name: str
+    kind: str
+    type_name: str | None
+    unit: str | None = None
+
+
+@dataclass
+class Component:
+    """An ``ssd:Component``: an FMU with connectors and parameter bindings."""
+
+    name: str
+    source: str
+    fmu_path: Path
+    connectors: dict[str, Connector]
+    parameter_bindings: list[ParameterBinding] = field(default_factory=list)
+
+
+@dataclass
+class Connection:
+    """An ``ssd:Connection`` from an output connector to an input connector."""
+
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+    transformation: LinearTransformation | UnitConversion | None = None
+
+    @property
+    def label(self):
+        """``'Start.connector -> End.connector'``, used in messages."""
+        return (f"connection {self.start_element}.{self.start_connector} -> "
+                f"{self.end_element}.{self.end_connector}")
+
+
+@dataclass
+class DefaultExperiment:
+    """``ssd:DefaultExperiment`` with the step size from the project annotation."""
+
+    start_time: float = 0.0
+    stop_time: float | None = None
+    step_size: float | None = None
+
+
+@dataclass
+class SystemStructure:
+    """A flat SSP system read from a package.
+
+    Attributes
+    ----------
+    name : str
+        Name of the ``ssd:SystemStructureDescription``.
+    components : dict of str to Component
+        In document order (the Gauss-Seidel order).
+    connections : list of Connection
+    units : dict of str to Unit
+    default_experiment : DefaultExperiment
+    directory : pathlib.Path
+        Directory holding SystemStructure.ssd and resources/.
+    """
+
+    name: str
+    version: str
+    system_name: str
+    components: dict[str, Component]
+    connections: list[Connection]
+    units: dict[str, Unit]
+    default_experiment: DefaultExperiment
+    directory: Path
+    _temporary: object = None
+
+    def parameter_set_names(self):
+        """Names of all parameter sets bound anywhere in the system."""
+        names = []
+        for component in self.components.values():
+            for binding in component.parameter_bindings:
+                if binding.parameter_set.name not in names:
+                    names.append(binding.parameter_set.name)
+        return names
+
+
+def _float_attribute(element, name, label):
+    text = element.get(name)
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise SSPError(f"{label}: {name}={text!r} is not a number") from None
+
+
+def _read_connector(node, component_name):
+    typed = [child for child in node if etree.QName(child).localname in CONNECTOR_TYPES]
+    type_name = etree.QName(typed[0]).localname if typed else None
+    unit = typed[0].get("unit") if typed else None
+    name, kind = node.get("name"), node.get("kind")
+    if not name or kind not in ("input", "output", "parameter", "calculatedParameter", "inout"):
+        raise SSPError(f"component {component_name!r}: connector {name!r} has an invalid kind {kind!r}")
+    return Connector(name, kind, type_name, unit)
+
+
+def _read_binding(node, directory, component_name):
+    label = f"component {component_name!r} ParameterBinding"
+    if node.get("source"):
+        source = node.get("source")
+        root = load_xml(directory / source, label)
+        parameter_set = parse_parameter_set(root, source)
+    else:
+        values = node.find(f"{{{SSD}}}ParameterValues/{{{SSV}}}ParameterSet")
+        if values is None:
+            raise SSPError(f"{label}: neither a source nor inline ssd:ParameterValues")
+        parameter_set = parse_parameter_set(values, f"{component_name} inline values")
+    mapping, mapping_origin = [], None
+    mapping_node = node.find(f"{{{SSD}}}ParameterMapping")
+    if mapping_node is not None:
+        if mapping_node.get("source"):
+            mapping_origin = mapping_node.get("source")
+            root = load_xml(directory / mapping_origin, label)
+        else:
+            mapping_origin = f"{component_name} inline mapping"
+            root = mapping_node.find(f"{{{SSM}}}ParameterMapping")
+            if root is None:
+                raise SSPError(f"{label}: empty ssd:ParameterMapping")
+        mapping = parse_parameter_mapping(root, mapping_origin)
+    return ParameterBinding(parameter_set, mapping, node.get("prefix", ""), mapping_origin)
+
+
+def _read_component(node, directory):
+    name, source = node.get("name"), node.get("source")
+    if not name or not source:
+        raise SSPError(f"component {name!r}: needs a name and a source")
+    kind = node.get("type", "application/x-fmu-sharedlibrary")
+    if kind != "application/x-fmu-sharedlibrary":
+        raise SSPError(f"component {name!r}: type {kind!r} is not supported (FMUs only)")
+    fmu_path = directory / source
+    if not fmu_path.is_file():
+        raise SSPError(f"component {name!r}: FMU {source!r} not found in the package")
+    connectors = {}
+    for connector_node in node.iterfind(f"{{{SSD}}}Connectors/{{{SSD}}}Connector"):
+        connector = _read_connector(connector_node, name)
+        connectors[connector.name] = connector
+    bindings = [_read_binding(binding, directory, name)
+                for binding in node.iterfind(f"{{{SSD}}}ParameterBindings/{{{SSD}}}ParameterBinding")]
+    return Component(name, source, fmu_path, connectors, bindings)
+
+
+def _read_connection(node):
+    connection = Connection(node.get("startElement"), node.get("startConnector"),
+                            node.get("endElement"), node.get("endConnector"))
+    if not connection.start_element or not connection.end_element:
+        raise SSPError(f"{connection.label}: connections to the system's own connectors are not supported")
+    linear = node.find(f"{{{SSC}}}LinearTransformation")
+    conversion = node.find(f"{{{SSC}}}UnitConversion")
+    if linear is not None:
+        connection.transformation = LinearTransformation.from_element(linear, connection.label)
+    elif conversion is not None:
+        connection.transformation = UnitConversion(conversion.get("unit"))
+    return connection
+
+
+def _read_default_experiment(root):
+    node = root.find(f"{{{SSD}}}DefaultExperiment")
+    experiment = DefaultExperiment()
+    if node is None:
+        return experiment
+    label = "ssd:DefaultExperiment"
+    experiment.start_time = _float_attribute(node, "startTime", label) or 0.0
+    experiment.stop_time = _float_attribute(node, "stopTime", label)
+    for annotation in node.iterfind(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation"):
+        if annotation.get("type") != STEP_SIZE_ANNOTATION:
+            continue
+        for element in annotation.iter():
+            if element.get("stepSize") is not None:
+                experiment.step_size = _float_attribute(element, "stepSize", label)
+    return experiment
+
+
+def read_system_structure(directory):
+    """Read ``SystemStructure.ssd`` from an unpacked package directory.
+
+    Parameters
+    ----------
+    directory : path-like
+        Directory holding SystemStructure.ssd.
+
+    Returns
+    -------
+    SystemStructure
+
+    Raises
+    ------
+    SSPError
+        For a missing or malformed ssd, missing FMU or parameter file,
+        a nested system or an unsupported element.
+    """
+    directory = Path(directory)
+    root = load_xml(directory / "SystemStructure.ssd", "package")
+    if root.tag != f"{{{SSD}}}SystemStructureDescription":
+        raise SSPError("SystemStructure.ssd: root is not an ssd:SystemStructureDescription")
+    system = root.find(f"{{{SSD}}}System")
+    if system is None:
+        raise SSPError("SystemStructure.ssd: no ssd:System")
+    components = {}
+    for node in system.iterfind(f"{{{SSD}}}Elements/*"):
+        kind = etree.QName(node).localname
+        if kind != "Component":
+            raise SSPError(f"element {node.get('name')!r}: ssd:{kind} is not supported (flat systems only)")
+        component = _read_component(node, directory)
+        if component.name in components:
+            raise SSPError(f"component {component.name!r}: defined twice")
+        components[component.name] = component
+    connections = [_read_connection(node) for node in system.iterfind(f"{{{SSD}}}Connections/{{{SSD}}}Connection")]
+    units = {}
+    for node in root.iterfind(f"{{{SSD}}}Units/{{{SSC}}}Unit"):
+        unit = Unit.from_element(node)
+        units[unit.name] = unit
+    return SystemStructure(root.get("name", ""), root.get("version", ""), system.get("name", ""),
+                           components, connections, units, _read_default_experiment(root), directory)
+
+
+def open_package(path):
+    """Open a ``.ssp`` archive or an unpacked package directory.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.ssp`` (zip) file or a directory with SystemStructure.ssd.
+
+    Returns
+    -------
+    SystemStructure
+        For an archive, the extraction directory is removed when the
+        returned object is garbage-collected.
+    """
+    path = Path(path)
+    if path.is_dir():
+        return read_system_structure(path)
+    if not path.is_file():
+        raise SSPError(f"package {str(path)!r} not found")
+    if not zipfile.is_zipfile(path):
+        raise SSPError(f"package {path.name!r} is not a zip archive")
+    temporary = tempfile.TemporaryDirectory(prefix="ssp_")
+    with zipfile.ZipFile(path) as archive:
+        archive.extractall(temporary.name)
+    structure = read_system_structure(temporary.name)
+    structure._temporary = temporary
+    return structure
