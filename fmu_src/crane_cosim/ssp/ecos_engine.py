@@ -42,6 +42,12 @@ _NAMESPACES = {
 }
 
 
+def ecos_identifier(full_name):
+    """Ecos 0.7 names a variable ``'Component::variable'`` (the runner: ``'Component.variable'``)."""
+    component, variable = full_name.split(".", 1)
+    return f"{component}::{variable}"
+
+
 def _element(parent, prefixed_tag, **attributes):
     prefix, tag = prefixed_tag.split(":")
     node = etree.SubElement(parent, f"{{{_NAMESPACES[prefix]}}}{tag}")
@@ -163,7 +169,7 @@ class EcosEngine:
         getters = {"Real": self.simulation.get_real, "Integer": self.simulation.get_integer,
                    "Enumeration": self.simulation.get_integer, "Boolean": self.simulation.get_bool,
                    "String": self.simulation.get_string}
-        return {name: getters[self._types[name]](name) for name in self.recorded}
+        return {name: getters[self._types[name]](ecos_identifier(name)) for name in self.recorded}
 
     def initialize(self, start_time, stop_time):
         """``EcosSimulation.init`` with the resolved parameter set."""
