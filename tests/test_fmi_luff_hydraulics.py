@@ -1,0 +1,50 @@
+"""LuffHydraulics FMU: builds, validates, holds the load, opens in the right direction."""
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+from crane_fmi.builder import build_fmu, FMU_SRC
+from crane_fmi.tables.luff_hydraulics import TABLE
+
+SCRIPT = FMU_SRC / "crane_fmi" / "slaves" / "luff_hydraulics_slave.py"
+OUTPUTS = ["cylinder.force", "chamber.pressure_a", "chamber.pressure_b", "valve.flow", "valve.spool"]
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory):
+    return str(build_fmu(SCRIPT, tmp_path_factory.mktemp("dist"), quiet=True))
+
+
+def run(fmu, step, stop, **start):
+    return simulate_fmu(fmu, stop_time=stop, output_interval=step, start_values=start, output=OUTPUTS)
+
+
+def test_validates_with_no_problems(fmu):
+    assert validate_fmu(fmu) == []
+
+
+@pytest.mark.parametrize("step", [1e-4, 1e-2, 0.1])
+def test_closed_valve_holds_the_initial_force(fmu, step):
+    stop = 0.05 if step == 1e-4 else 5.0
+    r = run(fmu, step, stop, **{"cylinder.initial_force": 1.5e5, "cylinder.position": 2.9})
+    assert np.allclose(r["cylinder.force"], 1.5e5, rtol=1e-3)
+    supply = TABLE["supply.pressure"].start
+    for chamber in ("chamber.pressure_a", "chamber.pressure_b"):
+        assert np.all((r[chamber] >= 0.0) & (r[chamber] <= supply))
+    assert np.all(np.abs(r["valve.flow"]) < 1e-6)
+
+
+@pytest.mark.parametrize("command, sign", [(0.6, 1.0), (-0.6, -1.0)])
+def test_open_valve_flows_and_pressurizes_the_right_chamber(fmu, command, sign):
+    # position fixed, cylinder extending/retracting at 2 cm/s in the commanded direction
+    r = run(fmu, 1e-3, 1.0, **{"valve.command": command, "cylinder.velocity": 0.02 * sign,
+                               "cylinder.initial_force": 1e5})
+    early = int(0.05 / 1e-3)
+    assert np.sign(r["valve.flow"][early:]).tolist() == [sign] * (len(r) - early)
+    fed, drained = ("chamber.pressure_a", "chamber.pressure_b") if sign > 0 else \
+        ("chamber.pressure_b", "chamber.pressure_a")
+    assert r[fed][-1] > r[fed][0] + 1e6
+    assert r[drained][-1] < 0.1 * TABLE["supply.pressure"].start  # only the orifice back-pressure
+    assert sign * (r["cylinder.force"][-1] - r["cylinder.force"][0]) > 0.0
+    assert r["valve.spool"][-1] == pytest.approx(command, rel=1e-3)
