@@ -14,13 +14,16 @@ HERE = Path(__file__).resolve().parent
 SLAVES = HERE / "fmu_src" / "crane_fmi" / "slaves"
 
 # ---------------------------------------------------------------------------
-# REGISTRY of the FMUs to build: (FMU model name, slave script).
-# Adding an FMU is one line; slave script stems must be unique.
+# REGISTRY of the FMUs to build: (FMU model name, slave script, bundled packages).
+# Adding an FMU is one line; slave script stems must be unique.  The packages
+# are copied to resources/ (crane_fmi carries the slave base class).
 # ---------------------------------------------------------------------------
+PKG = HERE / "fmu_src"
+PARTS_PACKAGES = (PKG / "crane_fmi", PKG / "crane_parts")
 FMUS = [
-    ("LuffHydraulics", SLAVES / "luff_hydraulics_slave.py"),
-    ("CraneController", SLAVES / "crane_controller_slave.py"),
-    # ("TruckCrane", SLAVES / "truck_crane_slave.py"),  # added by the physics engineer
+    ("LuffHydraulics", SLAVES / "luff_hydraulics_slave.py", PARTS_PACKAGES),
+    ("CraneController", SLAVES / "crane_controller_slave.py", PARTS_PACKAGES),
+    # ("TruckCrane", SLAVES / "truck_crane_slave.py", (PKG / "crane_fmi", PKG / "truck_crane")),
 ]
 
 
@@ -33,12 +36,12 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(HERE / "fmu_src"))
     from crane_fmi.builder import build_fmu
 
-    stems = [script.stem for _, script in FMUS]
+    stems = [script.stem for _, script, _ in FMUS]
     if len(set(stems)) != len(stems):
         parser.error(f"slave module names must be unique, got {stems}")
-    selected = [(n, s) for n, s in FMUS if not args.only or n in args.only]
-    for name, script in selected:
-        path = build_fmu(script, args.dest)
+    selected = [entry for entry in FMUS if not args.only or entry[0] in args.only]
+    for name, script, packages in selected:
+        path = build_fmu(script, args.dest, project_files=packages)
         if path.stem != name:
             print(f"error: {script} built {path.name}, expected {name}.fmu", file=sys.stderr)
             return 1
