@@ -261,3 +261,13 @@ def edited_spec(**changes):
     spec = copy.deepcopy(default_spec())
     spec.update(changes)
     return spec
+
+
+_BUILT = {}
+
+
+def fixture_fmus_once(directory_factory):
+    """Build the test FMUs once per test session (shared by the test modules)."""
+    if "fmus" not in _BUILT:
+        _BUILT["fmus"] = build_fixture_fmus(directory_factory("ssp_fmus"))
+    return _BUILT["fmus"]

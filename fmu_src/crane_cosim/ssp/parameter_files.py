@@ -73,6 +73,8 @@ class ResolvedParameter:
     type_name: str
     value: object
     origin: str
+    unit: str | None = None
+    """Unit of the value as bound (None once a mapping transformed it)."""
 
 
 def _parse_value(type_name, text, origin):
@@ -185,19 +187,21 @@ def resolve_binding(binding, units):
             if not name.startswith(binding.prefix):
                 continue
             name = name[len(binding.prefix):]
-        value, origin = parameter.value, f"{binding.parameter_set.origin}: parameter {parameter.name!r}"
+        value, unit = parameter.value, parameter.unit
+        origin = f"{binding.parameter_set.origin}: parameter {parameter.name!r}"
         entry = by_source.get(name)
         if entry is not None:
             origin += f" mapped by {binding.mapping_origin} to {entry.target!r}"
             name = entry.target
             if entry.transformation is not None:
+                unit = None
                 if parameter.type_name != "Real":
                     raise SSPError(f"{origin}: a transformation needs a Real value")
                 if isinstance(entry.transformation, UnitConversion):
                     value = entry.transformation.convert(value, parameter.unit, units, origin)
                 else:
                     value = entry.transformation.apply(value)
-        resolved.append(ResolvedParameter(name, parameter.type_name, value, origin))
+        resolved.append(ResolvedParameter(name, parameter.type_name, value, origin, unit))
     return resolved
 
 

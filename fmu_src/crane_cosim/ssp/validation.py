@@ -142,6 +142,10 @@ def _check_parameter(component, parameter, variables):
         raise SSPError(f"{label}: variable {parameter.variable!r} is {variable.causality} and cannot be set")
     if parameter.type_name != variable.type and not (parameter.type_name == "Integer" and variable.type == "Real"):
         raise SSPError(f"{label}: a {parameter.type_name} value for {variable.type} variable {parameter.variable!r}")
+    fmu_unit = variable_unit(variable)
+    if parameter.unit and fmu_unit and parameter.unit != fmu_unit:
+        raise SSPError(f"{label}: unit {parameter.unit!r} but {parameter.variable!r} is in {fmu_unit!r} "
+                       "(map it with a LinearTransformation or UnitConversion)")
     if variable.type in ("Real", "Integer"):
         low, high = _bounds(variable)
         value = parameter.value
