@@ -1,4 +1,21 @@
 """pythonfmu slave of the CraneController FMU (thin adapter over crane_parts.crane_controller)."""
+import os as _os
+import sys as _sys
+
+# Use the packages bundled with *this* FMU: drop cached project modules that were
+# imported from another FMU's resources or whose files are gone (fmpy deletes
+# extracted FMUs).  pythonfmu is exempt: it is imported completely.
+# (pythonfmu may re-run this file in a cached module whose __file__ is gone: the
+# C wrapper puts the current resources folder first on sys.path.)
+_HERE = next((d for d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__)))
+              if _os.path.isfile(_os.path.join(d, _os.path.basename(__file__)))), "")
+_BUNDLED = {n for n in (_os.listdir(_HERE) if _HERE else ()) if n != "pythonfmu"
+            and _os.path.isfile(_os.path.join(_HERE, n, "__init__.py"))}
+for _key in [k for k in _sys.modules if k.split(".")[0] in _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}]:
+    _file = getattr(_sys.modules[_key], "__file__", None) or ""
+    if not _os.path.exists(_file) or (_key.split(".")[0] in _BUNDLED and not _file.startswith(_HERE + _os.sep)):
+        del _sys.modules[_key]
+
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from crane_fmi.slave_base import TableSlave
