@@ -103,7 +103,11 @@ class FmuInstance:
         try:
             if self._instantiated:
                 self.slave.terminate()
-                self.slave.freeInstance()
+                # fmi2FreeInstance without fmpy's dlclose: unloading a pythonfmu
+                # binary while the interpreter still holds objects it created
+                # corrupts the heap at interpreter exit (seen as SIGABRT,
+                # "corrupted double-linked list", in about 1 run in 4).
+                self.slave.fmi2FreeInstance(self.slave.component)
         finally:
             self._instantiated = False
             shutil.rmtree(self._directory, ignore_errors=True)
