@@ -1,0 +1,1 @@
+"""Generated equations of motion (see truck_crane.derivation)."""

@@ -1,0 +1,39 @@
+"""Choose the implementation of the generated kernels: native (C) or pure Python.
+
+Both are emitted from one symbolic program (``truck_crane.derivation``). The pure
+Python module is the reference and the portable fallback.
+"""
+from __future__ import annotations
+
+import logging
+import types
+
+log = logging.getLogger(__name__)
+
+
+def load_kernels(backend: str = "auto"):
+    """Return a namespace with ``generators, potential, dissipation, cylinder, chassis,
+    point_masses`` and ``P_NAMES``.
+
+    Parameters
+    ----------
+    backend : {"auto", "native", "python"}
+        ``auto`` uses the compiled library when one matching this platform and the
+        generated source exists and falls back, with a logged notice, to Python.
+    """
+    if backend not in ("auto", "native", "python"):
+        raise ValueError(f"backend = {backend!r} is not one of 'auto', 'native', 'python'")
+    if backend in ("auto", "native"):
+        try:
+            from .native import load_native
+            return load_native()
+        except (ImportError, OSError) as exc:
+            if backend == "native":
+                raise
+            log.info("native crane kernel not available (%s); using the Python kernel", exc)
+    from .generated import crane_eom
+    return types.SimpleNamespace(
+        name="python", P_NAMES=crane_eom.P_NAMES, generators=crane_eom.generators,
+        potential=crane_eom.potential, dissipation=crane_eom.dissipation,
+        cylinder=crane_eom.cylinder, chassis=crane_eom.chassis,
+        point_masses=crane_eom.point_masses)

@@ -1,0 +1,308 @@
+"""The crane's equations of motion evaluated numerically: x' = f(x, u).
+
+State x = [q (18), qd (18), l_u, v_w, E_diss, E_in]: coordinates and rates in the
+paper's order, the unstretched rope length and winch speed (elastic rope), and the
+dissipated and input work accumulated since t = 0 (so the energy balance is exact to
+solver accuracy). Smooth terms come from the generated kernels (sympy, Lagrange);
+unilateral and drive forces from :mod:`truck_crane.forces`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import forces as F
+from .kernels import load_kernels
+from .parameters import resolve_parameters, total_mass
+
+N_Q = 18
+N_X = 40
+I_LU, I_VW, I_ED, I_EI = 36, 37, 38, 39
+# generator indices (see derivation.kinematics.generators)
+G_ORIGIN, G_TIP, G_LOAD, G_BOOM_MID = 0, 13, 14, 8
+N_GEN = 15
+GAP_MID = 0.25          # m, end gap of the retracted middle section (geometry constant)
+ROPE_MIN, ROPE_MAX = 0.5, 80.0   # m, hook block at the head / rope fully paid out
+
+KINEMATIC, FORCE, ELASTIC = 0, 1, 2
+
+
+def kinematic_vector(v: dict, names: list[str]) -> np.ndarray:
+    """Numeric values of the symbols the generated code reads, in their order."""
+    tyres = v["support.mode"] == 1
+    upper = upper_bodies(v)
+    m_u = sum(m for m, _, _ in upper)
+    s_u = sum(m * np.asarray(c) for m, c, _ in upper)
+    k = {
+        "xF": v["support.tyre_front_x"] if tyres else v["support.outrigger_front_x"],
+        "xR": v["support.tyre_rear_x"] if tyres else v["support.outrigger_rear_x"],
+        "bY": (v["support.tyre_track"] if tyres else v["support.outrigger_span"]) / 2,
+        "h_ch": v["chassis.height"], "x_t": v["turntable.x"], "h_t": v["turntable.height"],
+        "x_f": v["boom.foot_x"], "z_f": v["boom.foot_z"], "L0": v["boom.length_min"],
+        "l_sec": v["boom.section_length"], "gap_mid": GAP_MID,
+        "m_base": v["boom.base_mass"], "m_mid": v["boom.middle_mass"], "m_fly": v["boom.fly_mass"],
+        "m_head": v["boom.head_mass"], "m_hook": v["load.hook_mass"],
+        "m_u": m_u, "s_ux": s_u[0], "s_uy": s_u[1], "s_uz": s_u[2],
+        "m_FB": v["chassis.front_beam_mass"], "m_RB": v["chassis.rear_beam_mass"],
+        "m_LB": v["chassis.long_beam_mass"], "m_out": v["outrigger.mass"],
+        "m_cab": v["chassis.cab_mass"], "x_cab": v["chassis.cab_x"], "y_cab": v["chassis.cab_y"],
+        "z_cab": v["chassis.cab_z"], "m_cd": v["chassis.drive_mass"], "x_cd": v["chassis.drive_x"],
+        "y_cd": v["chassis.drive_y"], "z_cd": v["chassis.drive_z"],
+        "EI_F": v["chassis.front_beam_EI"], "EI_R": v["chassis.rear_beam_EI"],
+        "EI_L": v["chassis.long_beam_EI"], "k_tor": v["chassis.torsion_stiffness"],
+        "c14": v["bearing.stiffness"], "EI_v": v["boom.EI_vertical"], "EI_h": v["boom.EI_horizontal"],
+        "g": v["environment.gravity"], "x_A": v["luff.cylinder_base_x"], "z_A": v["luff.cylinder_base_z"],
+        "s_B": v["luff.cylinder_boom_s"], "d_B": v["luff.cylinder_boom_d"],
+        "beta_ch": v["chassis.damping_beta"], "beta_b": v["boom.damping_beta"],
+        "beta_14": v["bearing.damping_beta"], "c_cyl": v["luff.cylinder_damping"],
+        "m_load": v["load.mass"],
+    }
+    return np.array([float(k[n]) for n in names])
+
+
+def upper_bodies(v: dict) -> list[tuple[float, tuple, tuple]]:
+    """(mass, centre in the upper frame, own second moments) of the upper structure."""
+    cw = v["counterweight.mass"]
+    return [
+        (v["upper.cab_mass"], (v["upper.cab_x"], v["upper.cab_y"], v["upper.cab_z"]), (0, 0, 0)),
+        (v["upper.drive_mass"], (v["upper.drive_x"], v["upper.drive_y"], v["upper.drive_z"]), (0, 0, 0)),
+        (v["upper.stand_mass"], (v["upper.stand_x"], 0.0, v["upper.stand_z"]), (0, 0, 0)),
+        (cw, (v["counterweight.x"], 0.0, v["counterweight.z"]),
+         tuple(cw * v[f"counterweight.size_{a}"] ** 2 / 12 for a in "xyz")),
+    ]
+
+
+def upper_moment_matrix(v: dict) -> np.ndarray:
+    """W (4x4) of the rigid upper structure over generators [origin, e1, e2, e3]."""
+    W = np.zeros((4, 4))
+    for m, c, theta in upper_bodies(v):
+        c1 = np.array([1.0, *c])
+        W += m * np.outer(c1, c1)
+        W[1:, 1:] += np.diag(theta)
+    return W
+
+
+@dataclass
+class Drives:
+    """Which coordinates are prescribed (kinematic) this run."""
+    kinematic: np.ndarray       # indices into q
+    free: np.ndarray
+
+
+class CraneModel:
+    """Right-hand side of the 18-coordinate crane for one parameter set.
+
+    Parameters
+    ----------
+    overrides : dict, optional
+        Parameter values by name on top of the AD-16 defaults; validated.
+    backend : {"auto", "native", "python"}
+        Which kernel implementation evaluates the generated equations.
+    """
+
+    def __init__(self, overrides: dict | None = None, backend: str = "auto"):
+        self.par = v = resolve_parameters(overrides)
+        self.eom = load_kernels(backend)
+        self.p = kinematic_vector(v, self.eom.P_NAMES)
+        # constant mass matrix of the chassis grillage (its points move linearly in q)
+        m_ch, _, J_ch = self.eom.chassis(np.zeros(N_Q), self.p)
+        J2 = J_ch.reshape(-1, N_Q)
+        self.M_chassis = J2.T @ (np.repeat(m_ch, 3)[:, None] * J2)
+        W = np.zeros((N_GEN, N_GEN))
+        W[:4, :4] = upper_moment_matrix(v)
+        W[4:, 4:] = np.diag(self.eom.point_masses(self.p))
+        self.W = W
+        self.tyres = v["support.mode"] == 1
+        if self.tyres:
+            self.k_sup, self.c_sup = v["tyre.stiffness"], v["tyre.damping"]
+        else:
+            kg, ko = v["ground.stiffness"], v["outrigger.stiffness"]
+            self.k_sup = 1.0 / (1.0 / kg + 1.0 / ko)          # ground and outrigger in series
+            self.c_sup = self.k_sup**2 * (v["ground.damping"] / kg**2 + v["outrigger.damping"] / ko**2)
+        self.m_hook_load = v["load.mass"] + v["load.hook_mass"]
+        self.weight = total_mass(v) * v["environment.gravity"]
+        self.hoist_mode = int(v["hoist.mode"])
+        self.falls = int(v["hoist.falls"])
+        self.drum = np.array([v["hoist.drum_x"], v["hoist.drum_y"], v["hoist.drum_z"]])
+        self.ground_contact_z = v["load.ground_level"] + v["load.centre_height"]
+        kin = []
+        for idx, key in ((11, "slew.mode"), (12, "luff.mode"), (15, "telescope.mode")):
+            if v[key] == KINEMATIC:
+                kin.append(idx)
+        if self.hoist_mode == KINEMATIC:
+            kin.append(13)
+        if not self.tyres or v["travel.mode"] == KINEMATIC:
+            kin += [16, 17]                    # on outriggers the carrier is anchored
+        self.drives = Drives(np.array(sorted(kin), dtype=int),
+                             np.array([i for i in range(N_Q) if i not in kin], dtype=int))
+        self.tau = v["drive.time_constant"]
+        self.limits = {11: (-math.inf, math.inf), 12: (v["boom.angle_min"], v["boom.angle_max"]),
+                       13: (ROPE_MIN, ROPE_MAX), 15: (v["boom.length_min"], v["boom.length_max"]),
+                       16: (-math.inf, math.inf), 17: (-math.inf, math.inf)}
+        self.accel = {11: v["slew.max_accel"], 12: v["luff.max_accel"], 13: v["hoist.max_accel"],
+                      15: v["telescope.max_accel"], 16: v["travel.max_accel"], 17: v["travel.max_accel"]}
+
+    # ------------------------------------------------------------------------------
+    def rope(self, q13: float, qd13: float, l_u: float, v_w: float, u) -> tuple:
+        """Rope force on the hook and its energy split: (F, stored, P_diss, P_in)."""
+        v = self.par
+        if self.hoist_mode == ELASTIC:
+            k, dk = F.rope_stiffness(l_u, self.falls, v["hoist.rope_EA"], v["hoist.dead_length"])
+            c = 2.0 * v["hoist.damping_ratio"] * math.sqrt(k * self.m_hook_load)
+            s, sdot = q13 - l_u, qd13 + v_w
+            f, stored, p_d = F.unilateral_spring(s, sdot, k, c)
+            p_in = f * v_w - 0.5 * dk * max(s, 0.0) ** 2 * v_w
+            return f, stored, p_d, p_in
+        if self.hoist_mode == FORCE:
+            f = max(float(u[6]), 0.0)
+            return f, 0.0, 0.0, -f * qd13
+        return 0.0, 0.0, 0.0, 0.0          # kinematic: the rope force is a constraint reaction
+
+    def evaluate(self, x: np.ndarray, u: np.ndarray, diagnostics: bool = False):
+        """State derivative x' (and, if asked, a dict of output quantities)."""
+        v = self.par
+        q, qd = x[:N_Q], x[N_Q:2 * N_Q]
+        l_u, v_w = x[I_LU], x[I_VW]
+        eom = self.eom
+        r, J, gam = eom.generators(q, qd, self.p)
+        J2 = J.reshape(N_GEN, 3 * N_Q)
+        WJ = (self.W @ J2).reshape(3 * N_GEN, N_Q)
+        Jf = J.reshape(3 * N_GEN, N_Q)
+        M = self.M_chassis + Jf.T @ WJ
+        h = WJ.T @ gam.reshape(3 * N_GEN)
+        V, dV = eom.potential(q, self.p)
+        _, dPhi = eom.dissipation(q, qd, self.p)
+        lc, dlc, _ = eom.cylinder(q, self.p)
+        vel = (Jf @ qd).reshape(N_GEN, 3)
+        Q = -dV - dPhi
+        p_diss = float(qd @ dPhi)
+        p_in = 0.0
+        stored = 0.0
+        # supports S0..S3 (unilateral, paper's q0..q3)
+        s_force = np.empty(4)
+        for i in range(4):
+            f, e, pd = F.unilateral_spring(q[i], qd[i], self.k_sup, self.c_sup)
+            s_force[i] = f
+            Q[i] -= f
+            stored += e
+            p_diss += pd
+        # rope between tip and load (generalized force on q13), lead line tip -> drum
+        f_rope, e, pd, pi = self.rope(q[13], qd[13], l_u, v_w, u)
+        Q[13] -= f_rope
+        stored += e
+        p_diss += pd
+        p_in += pi
+        if f_rope > 0.0:
+            R = r[1:4].T                                   # upper-frame axes as columns
+            d_world = r[G_ORIGIN] + R @ self.drum
+            J_d = J[G_ORIGIN] + np.tensordot(self.drum, J[1:4], axes=1)
+            dv = d_world - r[G_TIP]
+            n = dv / math.sqrt(dv @ dv)
+            t_line = f_rope / self.falls
+            q_line = t_line * (n @ (J[G_TIP] - J_d))
+            Q += q_line
+            p_in += float(q_line @ qd)
+        # load on the ground: unilateral normal spring-damper with regularized friction
+        zq = r[G_LOAD, 2]
+        on_ground = zq < self.ground_contact_z
+        if on_ground:
+            vz = vel[G_LOAD, 2]
+            fn, e, _ = F.unilateral_spring(self.ground_contact_z - zq, -vz,
+                                           v["load.ground_stiffness"], v["load.ground_damping"])
+            vx, vy = vel[G_LOAD, 0], vel[G_LOAD, 1]
+            vh = math.sqrt(vx * vx + vy * vy + F.EPS_LIN**2)
+            mu = v["load.friction_coefficient"] * fn / vh
+            fvec = np.array([-mu * vx, -mu * vy, fn])
+            Q += fvec @ J[G_LOAD]
+            stored += e
+            k_el = v["load.ground_stiffness"] * (self.ground_contact_z - zq)
+            p_diss += -(fn - k_el) * vz + mu * (vx * vx + vy * vy)
+        # wind on load and boom (optional extension)
+        wind = float(u[13])
+        if wind:
+            pw = 0.5 * v["environment.air_density"] * wind * abs(wind)
+            d = np.array([math.cos(v["wind.direction"]), math.sin(v["wind.direction"]), 0.0])
+            qw = pw * (v["wind.load_area"] * (d @ J[G_LOAD]) + v["wind.boom_area"] * (d @ J[G_BOOM_MID]))
+            Q += qw
+            p_in += float(qw @ qd)
+        # drive friction (both modes) and drive inputs (force modes)
+        fr = np.zeros(N_Q)
+        fr[11] = F.coulomb(qd[11], v["slew.friction_torque"], F.EPS_ROT) + v["slew.viscous"] * qd[11]
+        fr[12] = F.coulomb(qd[12], v["luff.friction_torque"], F.EPS_ROT)
+        fr[15] = F.coulomb(qd[15], v["telescope.friction_force"], F.EPS_LIN)
+        if self.hoist_mode == FORCE:
+            fr[13] = F.coulomb(qd[13], v["hoist.friction_force"], F.EPS_LIN)
+        if self.tyres:
+            f_roll = v["travel.rolling_resistance"] * self.weight
+            fr[16] = F.coulomb(qd[16], f_roll, F.EPS_LIN)
+            fr[17] = F.coulomb(qd[17], f_roll, F.EPS_LIN)
+        Q -= fr
+        p_diss += float(fr @ qd)
+        drive_in = np.zeros(N_Q)
+        if v["slew.mode"] == FORCE:
+            drive_in[11] = u[1]
+        if v["luff.mode"] == FORCE:
+            drive_in[12] = u[3] * dlc + u[4]
+        if v["telescope.mode"] == FORCE:
+            drive_in[15] = u[8]
+        if self.tyres and v["travel.mode"] == FORCE:
+            drive_in[16], drive_in[17] = u[11], u[12]
+        Q += drive_in
+        p_in += float(drive_in @ qd)
+        # prescribed accelerations of kinematic drives; winch speed follower
+        kin, free = self.drives.kinematic, self.drives.free
+        a_kin = np.empty(len(kin))
+        at_stop = False
+        for j, i in enumerate(kin):
+            cmd = self._command(i, u)
+            lo, hi = self.limits[i]
+            a_kin[j], stop = F.follower(cmd, q[i], qd[i], lo, hi, self.accel[i], self.tau)
+            at_stop |= stop
+        if self.hoist_mode == ELASTIC:
+            # winch speed v_w > 0 hauls in: l_u' = -v_w, limits on l_u
+            a_w, stop = F.follower(-float(u[5]), l_u, -v_w, ROPE_MIN, ROPE_MAX, v["hoist.max_accel"], self.tau)
+            a_w = -a_w
+            at_stop |= stop
+        else:
+            a_w = 0.0
+        f = Q - h
+        qdd = np.empty(N_Q)
+        qdd[kin] = a_kin
+        M_ff = M[np.ix_(free, free)]
+        rhs = f[free] - M[np.ix_(free, kin)] @ a_kin
+        qdd[free] = np.linalg.solve(M_ff, rhs)
+        lam = M[kin] @ qdd - f[kin]            # generalized forces the kinematic drives supply
+        p_in += float(lam @ qd[kin])
+        xdot = np.empty(N_X)
+        xdot[:N_Q] = qd
+        xdot[N_Q:2 * N_Q] = qdd
+        xdot[I_LU] = -v_w
+        xdot[I_VW] = a_w
+        xdot[I_ED] = p_diss
+        xdot[I_EI] = p_in
+        if not diagnostics:
+            return xdot
+        reaction = np.zeros(N_Q)
+        reaction[kin] = lam
+        drive = reaction + drive_in
+        if self.hoist_mode == KINEMATIC:
+            f_rope = max(-reaction[13], 0.0)
+        return xdot, dict(
+            M=M, V=V + stored, T=0.5 * float(qd @ M @ qd), support=s_force, rope=f_rope,
+            r=r, vel=vel, lc=lc, dlc=dlc, drive=drive, on_ground=bool(on_ground),
+            at_stop=at_stop, Q=Q, h=h)
+
+    def _command(self, i: int, u) -> float:
+        if i == 11:
+            return float(u[0])
+        if i == 12:
+            return float(u[2])
+        if i == 13:
+            return -float(u[5])                # positive hoist command shortens q13
+        if i == 15:
+            return float(u[7])
+        if not self.tyres:
+            return 0.0
+        return float(u[9] if i == 16 else u[10])

@@ -1,0 +1,127 @@
+"""The AD-16 parameter table and its validation.
+
+The table lives in ``data/ad16.toml``; this module is the only reader. Names are the
+FMU's structured parameter names (``boom.EI_vertical``), values SI.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from typing import Mapping
+
+__all__ = ["Parameter", "PARAMETERS", "ParameterError", "default_parameters",
+           "resolve_parameters", "total_mass"]
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One physical or numerical parameter of the crane model."""
+
+    name: str
+    value: float
+    unit: str
+    min: float
+    max: float
+    description: str
+    basis: str
+    type: str = "Real"          # "Real" or "Integer"
+
+
+class ParameterError(ValueError):
+    """A parameter value outside its allowed range (or unknown)."""
+
+    def __init__(self, name: str, value, lo=None, hi=None, reason: str | None = None):
+        self.name, self.value, self.lo, self.hi = name, value, lo, hi
+        if reason is None:
+            reason = f"outside the allowed range [{lo:g}, {hi:g}]"
+        super().__init__(f"parameter {name} = {value!r} is {reason}")
+
+
+def _load_table() -> dict[str, Parameter]:
+    text = resources.files("truck_crane").joinpath("data/ad16.toml").read_text()
+    table = {}
+    for group, entries in tomllib.loads(text).items():
+        for key, e in entries.items():
+            name = f"{group}.{key}"
+            table[name] = Parameter(name=name, value=e["value"], unit=e["unit"],
+                                    min=e["min"], max=e["max"],
+                                    description=e["description"], basis=e["basis"],
+                                    type=e.get("type", "Real"))
+    return table
+
+
+PARAMETERS: dict[str, Parameter] = _load_table()
+
+
+def default_parameters() -> dict[str, float]:
+    """Return a fresh ``{name: value}`` dict of the AD-16 set."""
+    return {n: p.value for n, p in PARAMETERS.items()}
+
+
+def resolve_parameters(overrides: Mapping[str, float] | None = None) -> dict[str, float]:
+    """Defaults updated by ``overrides``, validated against names, types and ranges.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name, a non-finite value, a value outside ``[min, max]`` or an
+        inconsistent combination (e.g. a start length beyond the boom's limits).
+    """
+    values = default_parameters()
+    for name, value in (overrides or {}).items():
+        if name not in PARAMETERS:
+            raise ParameterError(name, value, reason="not a parameter of the model")
+        values[name] = value
+    for name, value in values.items():
+        p = PARAMETERS[name]
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(name, value, reason="not a number") from None
+        if not math.isfinite(v):
+            raise ParameterError(name, value, p.min, p.max)
+        if p.type == "Integer":
+            if v != round(v):
+                raise ParameterError(name, value, reason="not an integer")
+            v = int(round(v))
+        if not (p.min <= v <= p.max):
+            raise ParameterError(name, value, p.min, p.max)
+        values[name] = v
+    _check_consistency(values)
+    return values
+
+
+def _check_range(values, name, lo, hi):
+    v = values[name]
+    if not (lo <= v <= hi):
+        raise ParameterError(name, v, lo, hi)
+
+
+def _check_consistency(v: dict) -> None:
+    """Ranges that depend on other parameters."""
+    _check_range(v, "boom.length_max", v["boom.length_min"], v["boom.length_min"] + 2 * v["boom.section_length"])
+    _check_range(v, "telescope.length_start", v["boom.length_min"], v["boom.length_max"])
+    _check_range(v, "luff.angle_start", v["boom.angle_min"], v["boom.angle_max"])
+    _check_range(v, "boom.section_length", 0.5, v["boom.length_min"] - 0.3)
+    _check_range(v, "hoist.rope_length_start", 0.5, 100.0)
+    if v["support.mode"] == 1 and v["travel.mode"] not in (0, 1):
+        raise ParameterError("travel.mode", v["travel.mode"], 0, 1)
+    if v["hoist.mode"] == 0 and v["load.lift_case"] != 1:
+        raise ParameterError("load.lift_case", v["load.lift_case"], 1, 1,
+                             reason="only 1 (hanging) with hoist.mode = 0 (rigid rope); "
+                                    "cases 2 and 3 need hoist.mode 1 or 2")
+    if v["load.lift_case"] == 2:
+        w = (v["load.mass"] + v["hoist.mode"] * 0) * v["environment.gravity"]
+        _check_range(v, "load.initial_rope_force", 0.0, w)
+
+
+def total_mass(v: Mapping[str, float]) -> float:
+    """Mass of crane, hook and load [kg] (the weight the supports carry / g)."""
+    names = ["outrigger.mass"] * 4 + [
+        "chassis.front_beam_mass", "chassis.rear_beam_mass", "chassis.long_beam_mass",
+        "chassis.cab_mass", "chassis.drive_mass", "upper.cab_mass", "upper.drive_mass",
+        "upper.stand_mass", "counterweight.mass", "boom.base_mass", "boom.middle_mass",
+        "boom.fly_mass", "boom.head_mass", "load.mass", "load.hook_mass"]
+    return float(sum(v[n] for n in names))

@@ -1,0 +1,151 @@
+"""Time integration with bounded sub-steps and the output vector (section 8).
+
+``CraneSimulator`` is the object the FMU slave, the Python API and the tests drive:
+set inputs, ``step(h)``, read ``outputs()``. Each call to ``step`` integrates with
+classical RK4 on equal sub-steps no longer than ``solver.max_step``; inputs are held
+over the interval. The state is a small tuple that can be saved and restored exactly.
+"""
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+
+from .model import I_ED, I_EI, I_LU, N_Q, CraneModel
+from .signals import INPUT_INDEX, INPUTS, OUTPUTS
+from .statics import initial_state
+
+SIDES = ((0, 1), (2, 3), (0, 2), (1, 3))     # front, rear, left, right support pairs
+
+
+class SimulationError(RuntimeError):
+    """A step could not be completed; the simulator keeps its last good state."""
+
+
+class CraneSimulator:
+    """Stateful crane simulation for co-simulation style stepping.
+
+    Parameters
+    ----------
+    parameters : dict, optional
+        Overrides of the AD-16 parameter set by name.
+    backend : {"auto", "native", "python"}
+    """
+
+    def __init__(self, parameters: dict | None = None, backend: str = "auto"):
+        self.model = CraneModel(parameters, backend)
+        self.inputs = np.zeros(len(INPUTS))
+        self.t = 0.0
+        self.x = None
+        self.tipped = False
+        self._out = None
+
+    # ---- life cycle --------------------------------------------------------------
+    def initialize(self, t0: float = 0.0) -> None:
+        """Static equilibrium start (eq. 13); in force hoist mode the hoist.force input
+        is set to the static rope force unless the caller sets it afterwards."""
+        self.x, u0 = initial_state(self.model)
+        if self.model.hoist_mode == 1:
+            self.inputs[INPUT_INDEX["hoist.force"]] = u0[6]
+        self.t = float(t0)
+        self.t0 = float(t0)
+        self.tipped = False
+        self._out = None
+
+    def set_input(self, name: str, value: float) -> None:
+        self.inputs[INPUT_INDEX[name]] = value
+        self._out = None
+
+    def set_inputs(self, values) -> None:
+        self.inputs[:] = values
+        self._out = None
+
+    def step(self, h: float) -> None:
+        """Advance by the communication interval h (> 0)."""
+        if not (h > 0.0 and math.isfinite(h)):
+            raise SimulationError(f"step size {h!r} is not a positive finite number")
+        bad = ~np.isfinite(self.inputs)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise SimulationError(f"input {INPUTS[i].name} = {self.inputs[i]!r} is not finite")
+        n = max(1, math.ceil(h / self.model.par["solver.max_step"] - 1e-9))
+        dt = h / n
+        x, u, f = self.x, self.inputs.copy(), self.model.evaluate
+        for _ in range(n):
+            k1 = f(x, u)
+            k2 = f(x + 0.5 * dt * k1, u)
+            k3 = f(x + 0.5 * dt * k2, u)
+            k4 = f(x + dt * k3, u)
+            x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if not np.all(np.isfinite(x)):
+            raise SimulationError(f"the solution became non-finite in [{self.t}, {self.t + h}]")
+        self.x = x
+        self.t += h
+        self._out = None
+        o = self.outputs()
+        if not self.tipped:
+            lift = -self.x[:4]
+            tip = self.model.par["stability.tip_lift"]
+            self.tipped = any(lift[a] > tip and lift[b] > tip for a, b in SIDES)
+            o[_TIPPED] = float(self.tipped)
+
+    # ---- outputs -------------------------------------------------------------------
+    def outputs(self) -> np.ndarray:
+        """Output vector in :data:`truck_crane.signals.OUTPUTS` order (Booleans 0/1)."""
+        if self._out is None:
+            self._out = self._compute_outputs()
+        return self._out
+
+    def _compute_outputs(self) -> np.ndarray:
+        m, x = self.model, self.x
+        _, d = m.evaluate(x, self.inputs, diagnostics=True)
+        q, qd = x[:N_Q], x[N_Q:2 * N_Q]
+        v = m.par
+        o = np.empty(len(OUTPUTS))
+        o[0:18], o[18:36] = q, qd
+        s = d["support"]
+        o[36:40] = s
+        o[40:44] = q[:4] <= 0.0
+        o[44] = s.min()
+        o[45] = s.min() / (m.weight / 4)
+        o[46] = float(self.tipped)
+        o[47] = d["rope"]
+        o[48] = d["rope"] <= 0.0
+        o[49:52] = d["r"][14]
+        o[52] = d["on_ground"]
+        o[53:56] = d["r"][13]
+        o[56], o[57] = q[8] * q[15], q[7] * q[15]
+        o[58] = q[14]
+        o[59] = v["bearing.stiffness"] * (q[14] + v["bearing.damping_beta"] * qd[14])
+        o[60], o[61] = d["lc"], d["dlc"] * qd[12]
+        o[62] = d["drive"][12] / d["dlc"]
+        o[63], o[64] = d["drive"][11], d["drive"][12]
+        o[65] = d["rope"] / m.falls
+        o[66] = d["drive"][15]
+        o[67] = x[I_LU]
+        o[68] = d["at_stop"]
+        o[69], o[70] = d["T"], d["V"]
+        o[71], o[72] = x[I_ED], x[I_EI]
+        return o
+
+    # ---- state ---------------------------------------------------------------------
+    def get_state(self):
+        """Everything that determines the future: time, state vector, latches, inputs."""
+        return (self.t, self.x.copy(), self.tipped, self.inputs.copy())
+
+    def set_state(self, state) -> None:
+        t, x, tipped, u = state
+        self.t, self.x, self.tipped = float(t), np.array(x, dtype=float), bool(tipped)
+        self.inputs = np.array(u, dtype=float)
+        self._out = None
+
+    def serialize(self) -> bytes:
+        return pickle.dumps(self.get_state(), protocol=4)
+
+    def deserialize(self, data: bytes) -> None:
+        self.set_state(pickle.loads(data))
+
+
+_TIPPED = [s.name for s in OUTPUTS].index("stability.tipped")
+assert [s.name for s in OUTPUTS][72] == "energy.input"

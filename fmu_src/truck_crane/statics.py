@@ -1,0 +1,77 @@
+"""Initial state from static equilibrium for the actual load state (paper eq. 13)."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import root
+
+from .model import ELASTIC, FORCE, I_LU, N_Q, N_X, CraneModel
+from .parameters import ParameterError
+
+ELASTIC_COORDS = [0, 1, 2, 3, 4, 5, 6, 7, 8, 14]
+
+
+class EquilibriumError(RuntimeError):
+    """The static equations have no solution for these parameters (e.g. the crane tips)."""
+
+
+def static_rope_length(model: CraneModel, q13: float, force: float) -> float:
+    """Unstretched length l_u giving rope force ``force`` at tip-to-load length q13."""
+    v = model.par
+    n, ea, dead = model.falls, v["hoist.rope_EA"], v["hoist.dead_length"]
+    # force (n l_u + dead) = n^2 EA (q13 - l_u), solved for l_u
+    return (n * n * ea * q13 - force * dead) / (n * n * ea + force * n)
+
+
+def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
+    """Static state x0 and the input vector it assumes (hoist force in force mode).
+
+    Drive coordinates sit at their start parameters; the elastic coordinates (and the
+    sway angles, or the rope length of a grounded load) solve the static equations.
+    """
+    v = model.par
+    case = int(v["load.lift_case"])
+    g = v["environment.gravity"]
+    x = np.zeros(N_X)
+    q = x[:N_Q]
+    q[11], q[12], q[15] = v["slew.angle_start"], v["luff.angle_start"], v["telescope.length_start"]
+    q[0:4] = model.weight / (4 * model.k_sup)
+    u = np.zeros(14)
+    if case == 1:
+        q[13] = v["hoist.rope_length_start"]
+        rope_force = model.m_hook_load * g
+        unknown = ELASTIC_COORDS + [9, 10]
+    else:
+        rope_force = v["load.initial_rope_force"] if case == 2 else 0.0
+        _, d = model.evaluate(x, u, diagnostics=True)
+        q[13] = d["r"][13, 2] - model.ground_contact_z
+        unknown = ELASTIC_COORDS + [13]
+    if model.hoist_mode == FORCE:
+        u[6] = rope_force
+
+    def set_rope(xv):
+        if model.hoist_mode == ELASTIC:
+            if case == 3:
+                xv[I_LU] = xv[13] + v["hoist.initial_slack"]
+            else:
+                xv[I_LU] = static_rope_length(model, xv[13], rope_force)
+
+    def residual(y):
+        xv = x.copy()
+        xv[unknown] = y
+        set_rope(xv)
+        _, d = model.evaluate(xv, u, diagnostics=True)
+        return (d["Q"] - d["h"])[unknown] / model.weight
+
+    sol = root(residual, x[unknown], method="hybr", options={"xtol": 1e-13})
+    if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-9:
+        raise EquilibriumError(f"no static equilibrium found ({sol.message}); "
+                               "the crane may tip over with this load and configuration")
+    x[unknown] = sol.x
+    set_rope(x)
+    if case == 1:
+        _, d = model.evaluate(x, u, diagnostics=True)
+        if d["r"][14, 2] < model.ground_contact_z:
+            raise ParameterError("hoist.rope_length_start", v["hoist.rope_length_start"], 0.5,
+                                 float(v["hoist.rope_length_start"] + d["r"][14, 2] - model.ground_contact_z),
+                                 reason=None)
+    return x, u
