@@ -49,16 +49,16 @@ class _PyPrinter(PythonCodePrinter):
         base, e = expr.as_base_exp()
         if e.is_Integer and 1 < e <= 4:
             b = self.parenthesize(base, 100)
-            return "*".join([b] * int(e))
+            return "(" + "*".join([b] * int(e)) + ")"
         if e == -1:
-            return "1.0/" + self.parenthesize(base, 100)
+            return "(1.0/" + self.parenthesize(base, 100) + ")"
         if e.is_Integer and -4 <= e < -1:
             b = self.parenthesize(base, 100)
-            return "1.0/(" + "*".join([b] * int(-e)) + ")"
+            return "(1.0/(" + "*".join([b] * int(-e)) + "))"
         if e == sp.Rational(1, 2):
             return f"sqrt({self._print(base)})"
         if e == -sp.Rational(1, 2):
-            return f"1.0/sqrt({self._print(base)})"
+            return f"(1.0/sqrt({self._print(base)}))"
         return super()._print_Pow(expr, rational)
 
     def _print_Function(self, expr):

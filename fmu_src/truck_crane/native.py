@@ -1,0 +1,356 @@
+"""Native (C) backend: the generated kernels and the whole communication step compiled.
+
+Two layers, both in one shared library built from C sources shipped in the package:
+
+1. ``generated/crane_eom.c`` - the same CSE program as ``generated/crane_eom.py``
+   printed as C. :func:`load_native` wraps its six functions with ``ctypes`` so that
+   they have the signatures of the Python kernels (``truck_crane.kernels``).
+2. ``native_src/crane_step.c`` - hand-written C mirror of ``CraneModel.evaluate`` and
+   ``CraneSimulator.step`` (RK4 sub-stepping), so that one communication step is one
+   native call. :class:`NativeStepper` fills the model constants once from a
+   :class:`~truck_crane.model.CraneModel` and exposes ``rhs(x, u)`` and
+   ``step(x, u, h)``.
+
+Which C function mirrors which Python function (keep them in step when model.py,
+forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
+
+    crane_step.c                Python
+    ------------------------    ----------------------------------------------------
+    unilateral_spring()         forces.unilateral_spring
+    coulomb()                   forces.coulomb
+    rope_stiffness()            forces.rope_stiffness
+    follower()                  forces.follower
+    model_rope()                CraneModel.rope
+    drive_command()             CraneModel._command
+    crane_rhs()                 CraneModel.evaluate (without diagnostics), section by
+                                section in the same order: generators and mass matrix,
+                                smooth forces, supports, rope, lead line, load-ground
+                                contact, wind, friction, drive inputs, kinematic
+                                followers and winch follower, partition solve,
+                                drive power, state derivative
+    solve_lu()                  numpy.linalg.solve (LU with partial pivoting)
+    crane_step()                CraneSimulator.step: sub-step count, RK4 loop,
+                                finiteness check (the input check and the outputs
+                                stay in Python)
+
+    struct crane_model          NativeStepper._constants (filled from CraneModel
+                                attributes: p, W, M_chassis, k_sup, c_sup, drives,
+                                limits, accel, ... and the parameters it reads)
+
+The library's file name carries the platform and a hash of the C sources and the
+compiler flags, ``_native/libcrane_eom-<platform>-<hash>.so``; a library built from
+other sources is never loaded. It is built by :func:`build_native` (called from
+``build_fmu.py``) or, if missing, on first use when a C compiler exists: into the
+package's ``_native`` directory, or into the user cache directory if the package is
+read-only. Without library and compiler :func:`load_native` raises ``OSError`` and
+``truck_crane.kernels`` falls back to Python.
+
+Numerics: ``-O2`` without ``-ffast-math`` (IEEE semantics, no reassociation, no FMA
+contraction: ``-ffp-contract=off``), so the kernels agree with Python to rounding.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import threading
+import types
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+__all__ = ["build_native", "load_native", "library_path", "NativeStepper", "NativeStepError"]
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c")
+HEADERS = (PACKAGE_DIR / "native_src" / "crane_step.h",)
+CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-fast-math")
+LIBS = ("-lm",)
+KERNEL_NAMES = ("generators", "potential", "dissipation", "cylinder", "chassis", "point_masses")
+
+_lock = threading.Lock()
+_cache: dict[str, types.SimpleNamespace] = {}
+
+
+# ---- locating and building the library -------------------------------------------
+def _platform_tag() -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", sysconfig.get_platform())
+
+
+def _suffix() -> str:
+    if sys.platform == "win32":
+        return ".dll"
+    if sys.platform == "darwin":
+        return ".dylib"
+    return ".so"
+
+
+def source_hash() -> str:
+    """Hash of the C sources and the compile flags (12 hex digits)."""
+    h = hashlib.sha256()
+    for path in SOURCES + HEADERS:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    h.update(" ".join(CFLAGS + LIBS).encode())
+    return h.hexdigest()[:12]
+
+
+def library_name() -> str:
+    return f"libcrane_eom-{_platform_tag()}-{source_hash()}{_suffix()}"
+
+
+def _cache_dirs() -> list[Path]:
+    """Where a library may live: the package first, then the user cache."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return [PACKAGE_DIR / "_native", Path(base) / "truck_crane"]
+
+
+def _compiler() -> str | None:
+    for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cc and shutil.which(cc):
+            return shutil.which(cc)
+    return None
+
+
+def library_path() -> Path | None:
+    """The existing library for the current sources, or None."""
+    name = library_name()
+    for d in _cache_dirs():
+        if (d / name).is_file():
+            return d / name
+    return None
+
+
+def build_native(dest: str | os.PathLike | None = None, force: bool = False) -> Path:
+    """Compile the C sources into the shared library and return its path.
+
+    Parameters
+    ----------
+    dest : path, optional
+        Directory for the library; default the package's ``_native`` directory, or
+        the user cache directory if the package directory is not writable.
+    force : bool
+        Rebuild even if a library for these sources exists.
+
+    Raises
+    ------
+    OSError
+        No C compiler, or compilation failed (the compiler's message is included).
+    """
+    name = library_name()
+    if dest is not None:
+        dirs = [Path(dest)]
+    else:
+        dirs = _cache_dirs()
+        if not force:
+            existing = library_path()
+            if existing is not None:
+                return existing
+    cc = _compiler()
+    if cc is None:
+        raise OSError("no C compiler found (set CC or install gcc/clang) to build the native crane kernel")
+    last_error = None
+    for d in dirs:
+        target = d / name
+        if target.is_file() and not force:
+            return target
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=_suffix(), dir=d)
+            os.close(fd)
+        except OSError as exc:
+            last_error = exc
+            continue
+        try:
+            cmd = [cc, *CFLAGS, "-I", str(HEADERS[0].parent), *map(str, SOURCES), "-o", tmp, *LIBS]
+            res = subprocess.run(cmd, capture_output=True, text=True)
+            if res.returncode != 0:
+                raise OSError(f"compiling the native crane kernel failed:\n{' '.join(cmd)}\n{res.stderr}")
+            os.replace(tmp, target)          # atomic: concurrent builders never see half a file
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        log.info("built native crane kernel %s", target)
+        _remove_stale(d, name)
+        return target
+    raise OSError(f"no writable directory for the native crane kernel ({last_error})")
+
+
+def _remove_stale(d: Path, keep: str) -> None:
+    """Delete libraries of this platform built from other sources."""
+    for old in d.glob(f"libcrane_eom-{_platform_tag()}-*{_suffix()}"):
+        if old.name != keep:
+            try:
+                old.unlink()
+            except OSError:
+                pass
+
+
+def _load_library() -> ctypes.CDLL:
+    path = library_path()
+    if path is None:
+        path = build_native()
+    return ctypes.CDLL(str(path))
+
+
+# ---- kernel metadata from the generated source --------------------------------------
+_SIG = re.compile(r"^void crane_(\w+)\(([^)]*)\)\s*$", re.M)
+
+
+def _kernel_layout(src: str) -> tuple[list[str], dict[str, list[tuple[str, int]]]]:
+    """P_NAMES and, per kernel, its outputs with their flat sizes, read from the C.
+
+    The emitter writes ``memset(out, 0, size ...)`` when an output has zero entries
+    and otherwise assigns every index, so the size is the memset size or the largest
+    index + 1.
+    """
+    layout = {}
+    p_names = None
+    bodies = _SIG.split(src)[1:]
+    for name, args, body in zip(bodies[0::3], bodies[1::3], bodies[2::3]):
+        body = body.split("\n}\n", 1)[0]
+        outs = [a.split("*")[1].strip() for a in args.split(",") if not a.strip().startswith("const")]
+        sizes = []
+        for o in outs:
+            m = re.search(rf"memset\({o}, 0, (\d+) \* sizeof\(double\)\)", body)
+            if m:
+                sizes.append((o, int(m.group(1))))
+            else:
+                idx = [int(k) for k in re.findall(rf"^\s+{o}\[(\d+)\] = ", body, re.M)]
+                sizes.append((o, max(idx) + 1))
+        layout[name] = sizes
+        if p_names is None or name == "generators":
+            found = re.findall(r"const double (\w+) = p\[(\d+)\];", body)
+            if found:
+                p_names = [n for n, i in sorted(found, key=lambda t: int(t[1]))]
+    missing = set(KERNEL_NAMES) - set(layout)
+    if missing:
+        raise OSError(f"generated C source lacks kernels {sorted(missing)}")
+    return p_names, layout
+
+
+def _ptr(a: np.ndarray) -> int:
+    return a.__array_interface__["data"][0]
+
+
+def _as_input(a, n: int) -> np.ndarray:
+    a = np.asarray(a, dtype=np.float64)
+    if not a.flags.c_contiguous:
+        a = np.ascontiguousarray(a)
+    if a.size != n:
+        raise ValueError(f"expected {n} values, got shape {a.shape}")
+    return a
+
+
+def load_native() -> types.SimpleNamespace:
+    """Namespace of the compiled kernels with the Python kernels' signatures.
+
+    ``generators(q, qd, p) -> (r (n,3), J (n,3,18), gam (n,3))``,
+    ``potential(q, p) -> (V, dV)``, ``dissipation(q, qd, p) -> (Phi, dPhi)``,
+    ``cylinder(q, p) -> (lc, dlc, ddlc)``, ``chassis(q, p) -> (m, r, J)``,
+    ``point_masses(p) -> m`` and ``P_NAMES``. Every call returns fresh arrays
+    (callers keep references, e.g. in the model's diagnostics); scalars as float.
+
+    Raises
+    ------
+    OSError
+        The library is missing and cannot be built, or it does not load.
+    """
+    key = source_hash()
+    with _lock:
+        if key in _cache:
+            return _cache[key]
+        lib = _load_library()
+        src = SOURCES[0].read_text()
+        p_names, layout = _kernel_layout(src)
+        n_p = len(p_names)
+        ns = types.SimpleNamespace(name="native", P_NAMES=p_names, library=lib, layout=layout)
+        n_gen = layout["generators"][0][1] // 3
+        n_ch = layout["chassis"][0][1]
+        ns.N_GEN, ns.N_CHASSIS = n_gen, n_ch
+        vp = ctypes.c_void_p
+        for name in KERNEL_NAMES:
+            f = getattr(lib, f"crane_{name}")
+            f.restype = None
+        g = lib.crane_generators
+        g.argtypes = [vp] * 6
+
+        def generators(q, qd, p):
+            q, qd, p = _as_input(q, 18), _as_input(qd, 18), _as_input(p, n_p)
+            r, J, gam = np.empty((n_gen, 3)), np.empty((n_gen, 3, 18)), np.empty((n_gen, 3))
+            g(_ptr(q), _ptr(qd), _ptr(p), _ptr(r), _ptr(J), _ptr(gam))
+            return r, J, gam
+
+        pot = lib.crane_potential
+        pot.argtypes = [vp] * 4
+
+        def potential(q, p):
+            q, p = _as_input(q, 18), _as_input(p, n_p)
+            out = np.empty(19)
+            pot(_ptr(q), _ptr(p), _ptr(out), _ptr(out) + 8)
+            return float(out[0]), out[1:]
+
+        dis = lib.crane_dissipation
+        dis.argtypes = [vp] * 5
+
+        def dissipation(q, qd, p):
+            q, qd, p = _as_input(q, 18), _as_input(qd, 18), _as_input(p, n_p)
+            out = np.empty(19)
+            dis(_ptr(q), _ptr(qd), _ptr(p), _ptr(out), _ptr(out) + 8)
+            return float(out[0]), out[1:]
+
+        cyl = lib.crane_cylinder
+        cyl.argtypes = [vp] * 5
+
+        def cylinder(q, p):
+            q, p = _as_input(q, 18), _as_input(p, n_p)
+            out = np.empty(3)
+            a = _ptr(out)
+            cyl(_ptr(q), _ptr(p), a, a + 8, a + 16)
+            return float(out[0]), float(out[1]), float(out[2])
+
+        ch = lib.crane_chassis
+        ch.argtypes = [vp] * 5
+
+        def chassis(q, p):
+            q, p = _as_input(q, 18), _as_input(p, n_p)
+            m, r, J = np.empty(n_ch), np.empty((n_ch, 3)), np.empty((n_ch, 3, 18))
+            ch(_ptr(q), _ptr(p), _ptr(m), _ptr(r), _ptr(J))
+            return m, r, J
+
+        n_pm = layout["point_masses"][0][1]
+        pm = lib.crane_point_masses
+        pm.argtypes = [vp] * 2
+
+        def point_masses(p):
+            p = _as_input(p, n_p)
+            m = np.empty(n_pm)
+            pm(_ptr(p), _ptr(m))
+            return m
+
+        ns.generators, ns.potential, ns.dissipation = generators, potential, dissipation
+        ns.cylinder, ns.chassis, ns.point_masses = cylinder, chassis, point_masses
+        _check_layout(layout)
+        _cache[key] = ns
+        return ns
+
+
+def _check_layout(layout) -> None:
+    expect = {"potential": [1, 18], "dissipation": [1, 18], "cylinder": [1, 1, 1]}
+    for name, sizes in expect.items():
+        got = [s for _, s in layout[name]]
+        if got != sizes:
+            raise OSError(f"generated kernel {name} has output sizes {got}, expected {sizes}")
+    n_gen = layout["generators"][0][1] // 3
+    if [s for _, s in layout["generators"]] != [3 * n_gen, 54 * n_gen, 3 * n_gen]:
+        raise OSError(f"generated kernel generators has unexpected sizes {layout['generators']}")

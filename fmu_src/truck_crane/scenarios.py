@@ -1,0 +1,70 @@
+"""The standard scenarios: the paper's lift-off cases and typical crane work cycles."""
+from __future__ import annotations
+
+import math
+
+from .api import Profile, Scenario
+
+HOIST_SPEED = 0.25          # m/s, rated hoist speed of the Table 1 lifts
+HOIST_START, HOIST_STOP = 0.5, 4.0
+
+
+def table1_case(case: int, duration: float = 10.0, **overrides) -> Scenario:
+    """Lift of a 3 t load at slew 0 (paper Table 1): hoisting at 0.25 m/s from 0.5 s to 4 s.
+
+    case 1: load hanging, rope force = weight; case 2: load on the ground with
+    ``load.initial_rope_force`` in the rope; case 3: load on the ground, rope slack.
+    """
+    if case not in (1, 2, 3):
+        raise ValueError(f"lift case {case!r} is not 1, 2 or 3")
+    params = {"load.lift_case": case, "load.mass": 3000.0, "slew.angle_start": 0.0}
+    params.update(overrides)
+    return Scenario(f"table1_case{case}", params,
+                    {"hoist.speed_cmd": Profile.pulse(HOIST_START, HOIST_STOP, HOIST_SPEED)},
+                    duration=duration, output_interval=0.01,
+                    description=f"Paper Table 1, lift case {case}: 3 t, slew 0, hoist 0.25 m/s")
+
+
+def slew_90(duration: float = 30.0) -> Scenario:
+    """Slew 90 degrees with a hanging 3 t load at 1.5 rpm, then let the load swing."""
+    w = 1.5 * 2 * math.pi / 60          # rad/s
+    t_run = (math.pi / 2) / w
+    return Scenario("slew_90", {"load.mass": 3000.0},
+                    {"slew.speed_cmd": Profile.pulse(1.0, 1.0 + t_run, w, ramp=0.05)},
+                    duration=duration, output_interval=0.01,
+                    description="Slew 90 deg at 1.5 rpm with a hanging 3 t load")
+
+
+def luff_and_telescope(duration: float = 30.0) -> Scenario:
+    """Luff down 10 degrees, then telescope out 3 m, with 2 t on the hook."""
+    return Scenario("luff_and_telescope", {"load.mass": 2000.0, "telescope.length_start": 10.0},
+                    {"luff.speed_cmd": Profile.pulse(1.0, 1.0 + math.radians(10) / 0.03, -0.03, ramp=0.1),
+                     "telescope.speed_cmd": Profile.pulse(10.0, 20.0, 0.3, ramp=0.1)},
+                    duration=duration, output_interval=0.01,
+                    description="Luffing down 10 deg at 0.03 rad/s, then telescoping out 3 m, 2 t load")
+
+
+def pick_and_carry(duration: float = 30.0) -> Scenario:
+    """On tyres: lift 2 t over the front, then drive forward 10 m at 1 m/s and stop."""
+    return Scenario("pick_and_carry",
+                    {"support.mode": 1, "load.mass": 2000.0, "slew.angle_start": math.pi,
+                     "luff.angle_start": math.radians(60), "telescope.length_start": 9.0,
+                     "hoist.rope_length_start": 4.0},
+                    {"travel.speed_cmd_x": Profile.pulse(2.0, 12.0, 1.0, ramp=2.0)},
+                    duration=duration, output_interval=0.01,
+                    description="Pick and carry on tyres: 2 t over the front, 10 m at 1 m/s")
+
+
+def overload_liftoff(duration: float = 20.0) -> Scenario:
+    """Luff a 9 t load down over the rear until the front supports lift off."""
+    return Scenario("overload_liftoff",
+                    {"load.mass": 9000.0, "luff.angle_start": math.radians(60)},
+                    {"luff.speed_cmd": Profile.pulse(1.0, 16.0, -0.05, ramp=0.2)},
+                    duration=duration, output_interval=0.01,
+                    description="Overload: 9 t luffed down at 0.05 rad/s until the front supports lift off")
+
+
+ALL = {"table1_case1": lambda: table1_case(1), "table1_case2": lambda: table1_case(2),
+       "table1_case3": lambda: table1_case(3), "slew_90": slew_90,
+       "luff_and_telescope": luff_and_telescope, "pick_and_carry": pick_and_carry,
+       "overload_liftoff": overload_liftoff}
