@@ -36,6 +36,15 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(HERE / "fmu_src"))
     from crane_fmi.builder import build_fmu
 
+    # ---- native crane kernel (truck_crane.native; owner: native backend) ----------
+    # Compiled into fmu_src/truck_crane/_native/ so the TruckCrane FMU bundles it.
+    from truck_crane.native import build_native
+    try:
+        print(f"native crane kernel: {build_native()}")
+    except OSError as exc:          # no compiler: the FMU falls back to the Python kernels
+        print(f"warning: native crane kernel not built ({exc})", file=sys.stderr)
+    # ---------------------------------------------------------------------------------
+
     stems = [script.stem for _, script, _ in FMUS]
     if len(set(stems)) != len(stems):
         parser.error(f"slave module names must be unique, got {stems}")
