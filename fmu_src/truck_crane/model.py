@@ -127,6 +127,8 @@ class CraneModel:
         self.falls = int(v["hoist.falls"])
         self.drum = np.array([v["hoist.drum_x"], v["hoist.drum_y"], v["hoist.drum_z"]])
         self.ground_contact_z = v["load.ground_level"] + v["load.centre_height"]
+        self.lead_ref = 0.0
+        self.lead_ref = self.lead_length(self.start_coordinates())
         kin = []
         for idx, key in ((11, "slew.mode"), (12, "luff.mode"), (15, "telescope.mode")):
             if v[key] == KINEMATIC:
@@ -145,19 +147,45 @@ class CraneModel:
                       15: v["telescope.max_accel"], 16: v["travel.max_accel"], 17: v["travel.max_accel"]}
 
     # ------------------------------------------------------------------------------
-    def rope(self, q13: float, qd13: float, l_u: float, v_w: float, u) -> tuple:
-        """Rope force on the hook and its energy split: (F, stored, P_diss, P_in)."""
+    def start_coordinates(self) -> np.ndarray:
+        """q with the drives at their start parameters and no elastic deformation."""
+        v = self.par
+        q = np.zeros(N_Q)
+        q[11], q[12], q[15] = v["slew.angle_start"], v["luff.angle_start"], v["telescope.length_start"]
+        q[13] = v["hoist.rope_length_start"]
+        return q
+
+    def lead_length(self, q: np.ndarray) -> float:
+        r, J, _ = self.eom.generators(q, np.zeros(N_Q), self.p)
+        return self.lead(r, J)[0]
+
+    def lead(self, r, J):
+        """Lead line tip -> winch drum: length d and its gradient dd/dq."""
+        R = r[1:4].T                                   # upper-frame axes as columns
+        dv = r[G_ORIGIN] + R @ self.drum - r[G_TIP]
+        d = math.sqrt(dv @ dv)
+        J_d = J[G_ORIGIN] + np.tensordot(self.drum, J[1:4], axes=1)
+        return d, (dv / d) @ (J_d - J[G_TIP])
+
+    def rope(self, q13: float, qd13: float, l_u: float, v_w: float, d: float, dd_dt: float, u) -> tuple:
+        """Rope force on the hook and its energy split: (F, stored, P_diss, P_in).
+
+        The rope runs from the drum over the head sheave to n falls: its stretch is
+        s = q13 + (d - d_ref)/n - l_u with d the lead-line length, so the line pull on
+        the boom tip is part of one conservative rope spring.
+        """
         v = self.par
         if self.hoist_mode == ELASTIC:
             k, dk = F.rope_stiffness(l_u, self.falls, v["hoist.rope_EA"], v["hoist.dead_length"])
             c = 2.0 * v["hoist.damping_ratio"] * math.sqrt(k * self.m_hook_load)
-            s, sdot = q13 - l_u, qd13 + v_w
+            s = q13 + (d - self.lead_ref) / self.falls - l_u
+            sdot = qd13 + dd_dt / self.falls + v_w
             f, stored, p_d = F.unilateral_spring(s, sdot, k, c)
             p_in = f * v_w - 0.5 * dk * max(s, 0.0) ** 2 * v_w
             return f, stored, p_d, p_in
         if self.hoist_mode == FORCE:
             f = max(float(u[6]), 0.0)
-            return f, 0.0, 0.0, -f * qd13
+            return f, 0.0, 0.0, -f * (qd13 + dd_dt / self.falls)
         return 0.0, 0.0, 0.0, 0.0          # kinematic: the rope force is a constraint reaction
 
     def evaluate(self, x: np.ndarray, u: np.ndarray, diagnostics: bool = False):
@@ -188,22 +216,17 @@ class CraneModel:
             Q[i] -= f
             stored += e
             p_diss += pd
-        # rope between tip and load (generalized force on q13), lead line tip -> drum
-        f_rope, e, pd, pi = self.rope(q[13], qd[13], l_u, v_w, u)
-        Q[13] -= f_rope
+        # rope: falls between tip and load (q13) and the lead line tip -> drum
+        if self.hoist_mode != KINEMATIC:
+            d, dd = self.lead(r, J)
+            f_rope, e, pd, pi = self.rope(q[13], qd[13], l_u, v_w, d, float(dd @ qd), u)
+            Q[13] -= f_rope
+            Q -= (f_rope / self.falls) * dd
+        else:
+            f_rope, e, pd, pi = 0.0, 0.0, 0.0, 0.0
         stored += e
         p_diss += pd
         p_in += pi
-        if f_rope > 0.0:
-            R = r[1:4].T                                   # upper-frame axes as columns
-            d_world = r[G_ORIGIN] + R @ self.drum
-            J_d = J[G_ORIGIN] + np.tensordot(self.drum, J[1:4], axes=1)
-            dv = d_world - r[G_TIP]
-            n = dv / math.sqrt(dv @ dv)
-            t_line = f_rope / self.falls
-            q_line = t_line * (n @ (J[G_TIP] - J_d))
-            Q += q_line
-            p_in += float(q_line @ qd)
         # load on the ground: unilateral normal spring-damper with regularized friction
         zq = r[G_LOAD, 2]
         on_ground = zq < self.ground_contact_z

@@ -354,3 +354,135 @@ def _check_layout(layout) -> None:
     n_gen = layout["generators"][0][1] // 3
     if [s for _, s in layout["generators"]] != [3 * n_gen, 54 * n_gen, 3 * n_gen]:
         raise OSError(f"generated kernel generators has unexpected sizes {layout['generators']}")
+
+
+# ---- the whole communication step in C ----------------------------------------------
+_NQ, _NX, _NU = 18, 40, 14
+_D18 = ctypes.c_double * _NQ
+_I18 = ctypes.c_int * _NQ
+
+
+class _CraneModel(ctypes.Structure):
+    """ctypes twin of ``struct crane_model`` (native_src/crane_step.h): same order."""
+
+    _fields_ = [
+        ("p", ctypes.c_void_p), ("W", ctypes.c_void_p), ("M_chassis", ctypes.c_void_p),
+        ("lo", _D18), ("hi", _D18), ("accel", _D18),
+        ("tau", ctypes.c_double), ("hoist_max_accel", ctypes.c_double),
+        ("rope_min", ctypes.c_double), ("rope_max", ctypes.c_double),
+        ("k_sup", ctypes.c_double), ("c_sup", ctypes.c_double),
+        ("m_hook_load", ctypes.c_double), ("rope_EA", ctypes.c_double),
+        ("rope_dead", ctypes.c_double), ("rope_zeta", ctypes.c_double),
+        ("drum", ctypes.c_double * 3),
+        ("ground_contact_z", ctypes.c_double), ("ground_k", ctypes.c_double),
+        ("ground_c", ctypes.c_double), ("ground_mu", ctypes.c_double),
+        ("air_density", ctypes.c_double), ("wind_cos", ctypes.c_double),
+        ("wind_sin", ctypes.c_double), ("wind_load_area", ctypes.c_double),
+        ("wind_boom_area", ctypes.c_double),
+        ("slew_friction", ctypes.c_double), ("slew_viscous", ctypes.c_double),
+        ("luff_friction", ctypes.c_double), ("tele_friction", ctypes.c_double),
+        ("hoist_friction", ctypes.c_double), ("rolling_resistance", ctypes.c_double),
+        ("weight", ctypes.c_double), ("eps_rot", ctypes.c_double), ("eps_lin", ctypes.c_double),
+        ("max_step", ctypes.c_double),
+        ("hoist_mode", ctypes.c_int), ("falls", ctypes.c_int), ("tyres", ctypes.c_int),
+        ("slew_mode", ctypes.c_int), ("luff_mode", ctypes.c_int), ("tele_mode", ctypes.c_int),
+        ("travel_mode", ctypes.c_int),
+        ("g_origin", ctypes.c_int), ("g_tip", ctypes.c_int), ("g_load", ctypes.c_int),
+        ("g_boom_mid", ctypes.c_int), ("n_kin", ctypes.c_int), ("n_free", ctypes.c_int),
+        ("kin", _I18), ("free_", _I18),
+    ]
+
+
+class NativeStepper:
+    """One communication step of a :class:`~truck_crane.model.CraneModel` in one C call.
+
+    The model's constants are copied once into the C ``struct crane_model``; build a
+    new stepper after changing the model. ``step`` mirrors the RK4 loop of
+    ``CraneSimulator.step`` (inputs held, equal sub-steps <= ``solver.max_step``) and
+    ``rhs`` mirrors ``CraneModel.evaluate`` without diagnostics. A singular mass
+    matrix gives NaN (the simulator's finiteness check then reports it).
+
+    Parameters
+    ----------
+    model : CraneModel
+        Any backend; the stepper always runs the compiled code.
+    """
+
+    def __init__(self, model):
+        from . import forces as F
+        from . import model as M
+        lib = load_native().library
+        lib.crane_model_size.restype = ctypes.c_int
+        lib.crane_model_ngen.restype = ctypes.c_int
+        if lib.crane_model_size() != ctypes.sizeof(_CraneModel):
+            raise OSError("struct crane_model in the library does not match native._CraneModel")
+        if lib.crane_model_ngen() != M.N_GEN or (M.N_Q, M.N_X) != (_NQ, _NX):
+            raise OSError("the native step was written for other model dimensions")
+        if (M.I_LU, M.I_VW, M.I_ED, M.I_EI) != (36, 37, 38, 39):
+            raise OSError("the native step was written for another state layout")
+        v = model.par
+        # arrays the struct points to: keep references on self
+        self._p = np.ascontiguousarray(model.p, dtype=np.float64)
+        self._W = np.ascontiguousarray(model.W, dtype=np.float64)
+        self._M_ch = np.ascontiguousarray(model.M_chassis, dtype=np.float64)
+        c = _CraneModel()
+        c.p, c.W, c.M_chassis = _ptr(self._p), _ptr(self._W), _ptr(self._M_ch)
+        for i, (lo, hi) in model.limits.items():
+            c.lo[i], c.hi[i] = lo, hi
+        for i, a in model.accel.items():
+            c.accel[i] = a
+        c.tau, c.hoist_max_accel = model.tau, v["hoist.max_accel"]
+        c.rope_min, c.rope_max = M.ROPE_MIN, M.ROPE_MAX
+        c.k_sup, c.c_sup = model.k_sup, model.c_sup
+        c.m_hook_load, c.rope_EA = model.m_hook_load, v["hoist.rope_EA"]
+        c.rope_dead, c.rope_zeta = v["hoist.dead_length"], v["hoist.damping_ratio"]
+        c.drum[:] = [float(d) for d in model.drum]
+        c.ground_contact_z = model.ground_contact_z
+        c.ground_k, c.ground_c = v["load.ground_stiffness"], v["load.ground_damping"]
+        c.ground_mu = v["load.friction_coefficient"]
+        c.air_density = v["environment.air_density"]
+        c.wind_cos, c.wind_sin = math.cos(v["wind.direction"]), math.sin(v["wind.direction"])
+        c.wind_load_area, c.wind_boom_area = v["wind.load_area"], v["wind.boom_area"]
+        c.slew_friction, c.slew_viscous = v["slew.friction_torque"], v["slew.viscous"]
+        c.luff_friction, c.tele_friction = v["luff.friction_torque"], v["telescope.friction_force"]
+        c.hoist_friction = v["hoist.friction_force"]
+        c.rolling_resistance, c.weight = v["travel.rolling_resistance"], model.weight
+        c.eps_rot, c.eps_lin = F.EPS_ROT, F.EPS_LIN
+        c.max_step = v["solver.max_step"]
+        c.hoist_mode, c.falls, c.tyres = model.hoist_mode, model.falls, int(bool(model.tyres))
+        c.slew_mode, c.luff_mode = int(v["slew.mode"]), int(v["luff.mode"])
+        c.tele_mode, c.travel_mode = int(v["telescope.mode"]), int(v["travel.mode"])
+        c.g_origin, c.g_tip, c.g_load, c.g_boom_mid = M.G_ORIGIN, M.G_TIP, M.G_LOAD, M.G_BOOM_MID
+        kin, free = list(model.drives.kinematic), list(model.drives.free)
+        c.n_kin, c.n_free = len(kin), len(free)
+        c.kin[:len(kin)] = [int(i) for i in kin]
+        c.free_[:len(free)] = [int(i) for i in free]
+        self._c = c
+        self._cp = ctypes.addressof(c)
+        vp = ctypes.c_void_p
+        self._rhs = lib.crane_rhs
+        self._rhs.argtypes, self._rhs.restype = [vp, vp, vp, vp], ctypes.c_int
+        self._step = lib.crane_step
+        self._step.argtypes, self._step.restype = [vp, vp, vp, ctypes.c_double, vp], ctypes.c_int
+        self.max_step = c.max_step
+
+    @classmethod
+    def for_model(cls, model):
+        """A stepper if ``model`` runs on the native kernels, else None."""
+        if getattr(model.eom, "name", None) != "native":
+            return None
+        return cls(model)
+
+    def rhs(self, x, u) -> np.ndarray:
+        """State derivative x' = f(x, u), as ``CraneModel.evaluate(x, u)``."""
+        x, u = _as_input(x, _NX), _as_input(u, _NU)
+        xdot = np.empty(_NX)
+        self._rhs(self._cp, _ptr(x), _ptr(u), _ptr(xdot))
+        return xdot
+
+    def step(self, x, u, h: float) -> np.ndarray:
+        """State after the communication interval h with inputs u held (new array)."""
+        x, u = _as_input(x, _NX), _as_input(u, _NU)
+        x_new = np.empty(_NX)
+        self._step(self._cp, _ptr(x), _ptr(u), float(h), _ptr(x_new))
+        return x_new

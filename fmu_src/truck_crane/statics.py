@@ -50,10 +50,12 @@ def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
 
     def set_rope(xv):
         if model.hoist_mode == ELASTIC:
+            # rope length the falls see: q13 plus the lead-line change per fall
+            span = xv[13] + (model.lead_length(xv[:N_Q]) - model.lead_ref) / model.falls
             if case == 3:
-                xv[I_LU] = xv[13] + v["hoist.initial_slack"]
+                xv[I_LU] = span + v["hoist.initial_slack"]
             else:
-                xv[I_LU] = static_rope_length(model, xv[13], rope_force)
+                xv[I_LU] = static_rope_length(model, span, rope_force)
 
     def residual(y):
         xv = x.copy()

@@ -1,4 +1,403 @@
-/* Native communication step of the truck crane (mirror of model.py / simulator.py). */
+/* Native communication step of the truck crane.
+ *
+ * A line-by-line mirror of truck_crane/forces.py, CraneModel.evaluate/rope/_command
+ * (model.py) and the RK4 loop of CraneSimulator.step (simulator.py); the table of
+ * correspondences is in truck_crane/native.py. Keep the section order and the
+ * arithmetic order of the Python code so that both agree to rounding. No
+ * -ffast-math: IEEE semantics are part of the contract.
+ */
+#include <math.h>
+#include <string.h>
+
 #include "crane_step.h"
 
+#define NQ CRANE_NQ
+#define NX CRANE_NX
+#define NG CRANE_NGEN
+#define NJ (3 * CRANE_NQ)          /* columns of J reshaped (NGEN, 3 NQ) */
+
+/* generated/crane_eom.c */
+void crane_generators(const double *q, const double *qd, const double *p, double *r, double *J, double *gam);
+void crane_potential(const double *q, const double *p, double *V, double *dV);
+void crane_dissipation(const double *q, const double *qd, const double *p, double *Phi, double *dPhi);
+void crane_cylinder(const double *q, const double *p, double *lc, double *dlc, double *ddlc);
+
 int crane_step_abi(void) { return CRANE_STEP_ABI; }
+int crane_model_size(void) { return (int)sizeof(crane_model); }
+int crane_model_ngen(void) { return CRANE_NGEN; }
+
+/* Python's max(a, b) for floats: a unless b > a. */
+static double max_py(double a, double b) { return b > a ? b : a; }
+
+/* ---- forces.py ------------------------------------------------------------------ */
+
+/* forces.unilateral_spring: F = max(0, k x + c xdot) for x > 0. */
+static void unilateral_spring(double x, double xdot, double k, double c,
+                              double *f_out, double *stored, double *p_diss)
+{
+    double f;
+    if (x <= 0.0) {
+        *f_out = 0.0; *stored = 0.0; *p_diss = 0.0;
+        return;
+    }
+    f = k * x + c * xdot;
+    if (f < 0.0)
+        f = 0.0;
+    *f_out = f;
+    *stored = 0.5 * k * x * x;
+    *p_diss = (f - k * x) * xdot;
+}
+
+/* forces.coulomb: regularized Coulomb friction opposing v. */
+static double coulomb(double v, double f_c, double eps)
+{
+    return f_c != 0.0 ? f_c * tanh(v / eps) : 0.0;
+}
+
+/* forces.rope_stiffness: k = n^2 EA / (n l_u + l_dead), dk/dl_u. */
+static void rope_stiffness(double l_u, int falls, double ea, double dead, double *k, double *dk)
+{
+    double den = falls * l_u + dead;
+    *k = (double)(falls * falls) * ea / den;
+    *dk = -(*k) * falls / den;
+}
+
+/* forces.follower: rate-limited speed follower with end stops (acceleration only). */
+static double follower(double v_cmd, double q, double v, double lo, double hi,
+                       double a_max, double tau)
+{
+    double target = v_cmd;
+    double up = sqrt(2.0 * a_max * max_py(hi - q, 0.0));
+    double dn = sqrt(2.0 * a_max * max_py(q - lo, 0.0));
+    double a;
+    if (target > up)
+        target = up;
+    else if (target < -dn)
+        target = -dn;
+    a = (target - v) / tau;
+    if (a > a_max)
+        a = a_max;
+    else if (a < -a_max)
+        a = -a_max;
+    return a;
+}
+
+/* ---- model.py ------------------------------------------------------------------- */
+
+/* CraneModel.rope: rope force on the hook and its energy split. */
+static void model_rope(const crane_model *m, double q13, double qd13, double l_u, double v_w,
+                       const double *u, double *f, double *stored, double *p_d, double *p_in)
+{
+    if (m->hoist_mode == CRANE_ELASTIC) {
+        double k, dk, c, s, sdot, sp;
+        rope_stiffness(l_u, m->falls, m->rope_EA, m->rope_dead, &k, &dk);
+        c = 2.0 * m->rope_zeta * sqrt(k * m->m_hook_load);
+        s = q13 - l_u;
+        sdot = qd13 + v_w;
+        unilateral_spring(s, sdot, k, c, f, stored, p_d);
+        sp = max_py(s, 0.0);
+        *p_in = *f * v_w - 0.5 * dk * pow(sp, 2.0) * v_w;
+        return;
+    }
+    if (m->hoist_mode == CRANE_FORCE) {
+        double fr = max_py(u[6], 0.0);
+        *f = fr; *stored = 0.0; *p_d = 0.0; *p_in = -fr * qd13;
+        return;
+    }
+    *f = 0.0; *stored = 0.0; *p_d = 0.0; *p_in = 0.0;   /* kinematic: constraint reaction */
+}
+
+/* CraneModel._command: speed command of kinematic drive coordinate i. */
+static double drive_command(const crane_model *m, int i, const double *u)
+{
+    switch (i) {
+    case 11: return u[0];
+    case 12: return u[2];
+    case 13: return -u[5];          /* positive hoist command shortens q13 */
+    case 15: return u[7];
+    default: break;
+    }
+    if (!m->tyres)
+        return 0.0;
+    return i == 16 ? u[9] : u[10];
+}
+
+/* numpy.linalg.solve for the small dense system A y = b (A n x n, row major, both
+ * overwritten; y returned in b): LU with partial pivoting. Returns 0, 1 if singular. */
+static int solve_lu(int n, double *A, double *b)
+{
+    int i, j, k;
+    for (k = 0; k < n; k++) {
+        int piv = k;
+        double amax = fabs(A[k * n + k]);
+        for (i = k + 1; i < n; i++) {
+            double a = fabs(A[i * n + k]);
+            if (a > amax) { amax = a; piv = i; }
+        }
+        if (amax == 0.0)
+            return 1;
+        if (piv != k) {
+            double t;
+            for (j = 0; j < n; j++) {
+                t = A[k * n + j]; A[k * n + j] = A[piv * n + j]; A[piv * n + j] = t;
+            }
+            t = b[k]; b[k] = b[piv]; b[piv] = t;
+        }
+        for (i = k + 1; i < n; i++) {
+            double l = A[i * n + k] / A[k * n + k];
+            if (l == 0.0)
+                continue;
+            for (j = k + 1; j < n; j++)
+                A[i * n + j] -= l * A[k * n + j];
+            b[i] -= l * b[k];
+        }
+    }
+    for (i = n - 1; i >= 0; i--) {
+        double s = b[i];
+        for (j = i + 1; j < n; j++)
+            s -= A[i * n + j] * b[j];
+        b[i] = s / A[i * n + i];
+    }
+    return 0;
+}
+
+static double dot(int n, const double *a, const double *b)
+{
+    double s = 0.0;
+    int i;
+    for (i = 0; i < n; i++)
+        s += a[i] * b[i];
+    return s;
+}
+
+/* CraneModel.evaluate (diagnostics=False). */
+int crane_rhs(const crane_model *m, const double *x, const double *u, double *xdot)
+{
+    const double *q = x, *qd = x + NQ;
+    const double l_u = x[CRANE_I_LU], v_w = x[CRANE_I_VW];
+    double r[NG * 3], J[NG * NJ], gam[NG * 3], WJ[NG * NJ];
+    double M[NQ * NQ], h[NQ], V, dV[NQ], Phi, dPhi[NQ], lc, dlc, ddlc, vel[NG * 3];
+    double Q[NQ], fr[NQ], drive_in[NQ], qdd[NQ], a_kin[NQ], f[NQ];
+    double Mff[NQ * NQ], rhs[NQ];
+    double p_diss, p_in = 0.0, stored = 0.0, a_w;
+    double f_rope, e, pd, pi;
+    int i, j, k, a, b;
+    const int nk = m->n_kin, nf = m->n_free;
+    const int *kin = m->kin, *fre = m->free_;
+
+    /* generators, mass matrix M = M_chassis + J^T W J, h = J^T W gamma */
+    crane_generators(q, qd, m->p, r, J, gam);
+    for (a = 0; a < NG; a++) {
+        double *row = WJ + a * NJ;
+        memset(row, 0, NJ * sizeof(double));
+        for (b = 0; b < NG; b++) {
+            const double w = m->W[a * NG + b];
+            const double *Jb = J + b * NJ;
+            if (w == 0.0)
+                continue;
+            for (j = 0; j < NJ; j++)
+                row[j] += w * Jb[j];
+        }
+    }
+    memcpy(M, m->M_chassis, sizeof M);
+    for (i = 0; i < NQ; i++)
+        h[i] = 0.0;
+    for (k = 0; k < 3 * NG; k++) {             /* rows of Jf = J.reshape(3 NGEN, NQ) */
+        const double *Jk = J + k * NQ, *Wk = WJ + k * NQ;
+        for (i = 0; i < NQ; i++) {
+            const double jki = Jk[i];
+            if (jki == 0.0)
+                continue;
+            for (j = 0; j < NQ; j++)
+                M[i * NQ + j] += jki * Wk[j];
+        }
+        for (j = 0; j < NQ; j++)
+            h[j] += Wk[j] * gam[k];
+    }
+    crane_potential(q, m->p, &V, dV);
+    crane_dissipation(q, qd, m->p, &Phi, dPhi);
+    crane_cylinder(q, m->p, &lc, &dlc, &ddlc);
+    for (k = 0; k < 3 * NG; k++)
+        vel[k] = dot(NQ, J + k * NQ, qd);
+    for (i = 0; i < NQ; i++)
+        Q[i] = -dV[i] - dPhi[i];
+    p_diss = dot(NQ, qd, dPhi);
+
+    /* supports S0..S3 (unilateral, q0..q3) */
+    for (i = 0; i < 4; i++) {
+        double fs;
+        unilateral_spring(q[i], qd[i], m->k_sup, m->c_sup, &fs, &e, &pd);
+        Q[i] -= fs;
+        stored += e;
+        p_diss += pd;
+    }
+
+    /* rope between tip and load, lead line tip -> drum */
+    model_rope(m, q[13], qd[13], l_u, v_w, u, &f_rope, &e, &pd, &pi);
+    Q[13] -= f_rope;
+    stored += e;
+    p_diss += pd;
+    p_in += pi;
+    if (f_rope > 0.0) {
+        const double *r0 = r + 3 * m->g_origin, *rt = r + 3 * m->g_tip;
+        const double *J0 = J + m->g_origin * NJ, *Jt = J + m->g_tip * NJ;
+        const double *d = m->drum;
+        double dw[3], dv[3], n[3], len, t_line, ql;
+        for (i = 0; i < 3; i++) {
+            dw[i] = r0[i] + (r[3 * 1 + i] * d[0] + r[3 * 2 + i] * d[1] + r[3 * 3 + i] * d[2]);
+            dv[i] = dw[i] - rt[i];
+        }
+        len = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
+        for (i = 0; i < 3; i++)
+            n[i] = dv[i] / len;
+        t_line = f_rope / m->falls;
+        for (j = 0; j < NQ; j++) {
+            double s = 0.0;
+            for (i = 0; i < 3; i++) {
+                const int c = i * NQ + j;
+                const double Jd = J0[c] + (d[0] * J[1 * NJ + c] + d[1] * J[2 * NJ + c] + d[2] * J[3 * NJ + c]);
+                s += n[i] * (Jt[c] - Jd);
+            }
+            ql = t_line * s;
+            Q[j] += ql;
+            p_in += ql * qd[j];
+        }
+    }
+
+    /* load on the ground: unilateral normal spring-damper, regularized friction */
+    {
+        const double zq = r[3 * m->g_load + 2];
+        if (zq < m->ground_contact_z) {
+            const double vz = vel[3 * m->g_load + 2];
+            const double vx = vel[3 * m->g_load + 0], vy = vel[3 * m->g_load + 1];
+            const double *Jl = J + m->g_load * NJ;
+            double fn, vh, mu, fvec[3], k_el;
+            unilateral_spring(m->ground_contact_z - zq, -vz, m->ground_k, m->ground_c, &fn, &e, &pd);
+            vh = sqrt(vx * vx + vy * vy + pow(m->eps_lin, 2.0));
+            mu = m->ground_mu * fn / vh;
+            fvec[0] = -mu * vx;
+            fvec[1] = -mu * vy;
+            fvec[2] = fn;
+            for (j = 0; j < NQ; j++)
+                Q[j] += fvec[0] * Jl[j] + fvec[1] * Jl[NQ + j] + fvec[2] * Jl[2 * NQ + j];
+            stored += e;
+            k_el = m->ground_k * (m->ground_contact_z - zq);
+            p_diss += -(fn - k_el) * vz + mu * (vx * vx + vy * vy);
+        }
+    }
+
+    /* wind on load and boom (optional extension) */
+    if (u[13] != 0.0) {
+        const double wind = u[13];
+        const double pw = 0.5 * m->air_density * wind * fabs(wind);
+        const double *Jl = J + m->g_load * NJ, *Jb = J + m->g_boom_mid * NJ;
+        for (j = 0; j < NQ; j++) {
+            const double dl = m->wind_cos * Jl[j] + m->wind_sin * Jl[NQ + j] + 0.0 * Jl[2 * NQ + j];
+            const double db = m->wind_cos * Jb[j] + m->wind_sin * Jb[NQ + j] + 0.0 * Jb[2 * NQ + j];
+            const double qw = pw * (m->wind_load_area * dl + m->wind_boom_area * db);
+            Q[j] += qw;
+            p_in += qw * qd[j];
+        }
+    }
+
+    /* drive friction (both modes) and drive inputs (force modes) */
+    memset(fr, 0, sizeof fr);
+    fr[11] = coulomb(qd[11], m->slew_friction, m->eps_rot) + m->slew_viscous * qd[11];
+    fr[12] = coulomb(qd[12], m->luff_friction, m->eps_rot);
+    fr[15] = coulomb(qd[15], m->tele_friction, m->eps_lin);
+    if (m->hoist_mode == CRANE_FORCE)
+        fr[13] = coulomb(qd[13], m->hoist_friction, m->eps_lin);
+    if (m->tyres) {
+        const double f_roll = m->rolling_resistance * m->weight;
+        fr[16] = coulomb(qd[16], f_roll, m->eps_lin);
+        fr[17] = coulomb(qd[17], f_roll, m->eps_lin);
+    }
+    for (j = 0; j < NQ; j++)
+        Q[j] -= fr[j];
+    p_diss += dot(NQ, fr, qd);
+    memset(drive_in, 0, sizeof drive_in);
+    if (m->slew_mode == CRANE_FORCE)
+        drive_in[11] = u[1];
+    if (m->luff_mode == CRANE_FORCE)
+        drive_in[12] = u[3] * dlc + u[4];
+    if (m->tele_mode == CRANE_FORCE)
+        drive_in[15] = u[8];
+    if (m->tyres && m->travel_mode == CRANE_FORCE) {
+        drive_in[16] = u[11];
+        drive_in[17] = u[12];
+    }
+    for (j = 0; j < NQ; j++)
+        Q[j] += drive_in[j];
+    p_in += dot(NQ, drive_in, qd);
+
+    /* prescribed accelerations of kinematic drives; winch speed follower */
+    for (j = 0; j < nk; j++) {
+        const int ii = kin[j];
+        a_kin[j] = follower(drive_command(m, ii, u), q[ii], qd[ii], m->lo[ii], m->hi[ii],
+                            m->accel[ii], m->tau);
+    }
+    if (m->hoist_mode == CRANE_ELASTIC)
+        a_w = -follower(-u[5], l_u, -v_w, m->rope_min, m->rope_max, m->hoist_max_accel, m->tau);
+    else
+        a_w = 0.0;
+
+    /* partition solve: qdd[kin] prescribed, M_ff qdd[free] = f[free] - M_fk a_kin */
+    for (i = 0; i < NQ; i++)
+        f[i] = Q[i] - h[i];
+    for (j = 0; j < nk; j++)
+        qdd[kin[j]] = a_kin[j];
+    for (i = 0; i < nf; i++) {
+        double s = 0.0;
+        for (j = 0; j < nf; j++)
+            Mff[i * nf + j] = M[fre[i] * NQ + fre[j]];
+        for (j = 0; j < nk; j++)
+            s += M[fre[i] * NQ + kin[j]] * a_kin[j];
+        rhs[i] = f[fre[i]] - s;
+    }
+    if (solve_lu(nf, Mff, rhs) != 0) {
+        for (i = 0; i < NX; i++)
+            xdot[i] = NAN;
+        return 1;
+    }
+    for (i = 0; i < nf; i++)
+        qdd[fre[i]] = rhs[i];
+    /* generalized forces the kinematic drives supply, and their power */
+    for (j = 0; j < nk; j++) {
+        const int ii = kin[j];
+        const double lam = dot(NQ, M + ii * NQ, qdd) - f[ii];
+        p_in += lam * qd[ii];
+    }
+
+    memcpy(xdot, qd, NQ * sizeof(double));
+    memcpy(xdot + NQ, qdd, NQ * sizeof(double));
+    xdot[CRANE_I_LU] = -v_w;
+    xdot[CRANE_I_VW] = a_w;
+    xdot[CRANE_I_ED] = p_diss;
+    xdot[CRANE_I_EI] = p_in;
+    return 0;
+}
+
+/* ---- simulator.py --------------------------------------------------------------- */
+
+/* CraneSimulator.step: classical RK4 on equal sub-steps no longer than max_step. */
+int crane_step(const crane_model *m, const double *x, const double *u, double h, double *x_new)
+{
+    double xs[NX], xt[NX], k1[NX], k2[NX], k3[NX], k4[NX];
+    double nd = ceil(h / m->max_step - 1e-9);
+    int n = nd > 1.0 ? (int)nd : 1, s, i, bad = 0;
+    const double dt = h / n;
+    memcpy(xs, x, sizeof xs);
+    for (s = 0; s < n; s++) {
+        bad |= crane_rhs(m, xs, u, k1);
+        for (i = 0; i < NX; i++) xt[i] = xs[i] + 0.5 * dt * k1[i];
+        bad |= crane_rhs(m, xt, u, k2);
+        for (i = 0; i < NX; i++) xt[i] = xs[i] + 0.5 * dt * k2[i];
+        bad |= crane_rhs(m, xt, u, k3);
+        for (i = 0; i < NX; i++) xt[i] = xs[i] + dt * k3[i];
+        bad |= crane_rhs(m, xt, u, k4);
+        for (i = 0; i < NX; i++)
+            xs[i] = xs[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    memcpy(x_new, xs, sizeof xs);
+    return bad ? -1 : n;
+}

@@ -1,9 +1,70 @@
-/* Native communication step of the truck crane: declarations (see truck_crane/native.py). */
+/* Native communication step of the truck crane: model constants and entry points.
+ *
+ * Mirror of truck_crane.model.CraneModel.evaluate and CraneSimulator.step; the table
+ * of which C function mirrors which Python function is in truck_crane/native.py.
+ * struct crane_model is filled once from Python (native.NativeStepper); its ctypes
+ * twin there must list the same fields in the same order (checked through
+ * crane_model_size()).
+ */
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
 #define CRANE_STEP_ABI 1
 
+#define CRANE_NQ 18            /* generalized coordinates */
+#define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
+#define CRANE_NGEN 15          /* generators of the generated kinematics */
+#define CRANE_NU 14            /* inputs (signals.INPUTS order) */
+#define CRANE_I_LU 36
+#define CRANE_I_VW 37
+#define CRANE_I_ED 38
+#define CRANE_I_EI 39
+
+enum { CRANE_KINEMATIC = 0, CRANE_FORCE = 1, CRANE_ELASTIC = 2 };
+
+typedef struct crane_model {
+    /* arrays owned by the Python object that filled the struct */
+    const double *p;           /* kinematic vector, P_NAMES order (model.kinematic_vector) */
+    const double *W;           /* CRANE_NGEN x CRANE_NGEN moment matrix (CraneModel.W) */
+    const double *M_chassis;   /* CRANE_NQ x CRANE_NQ constant chassis mass matrix */
+    /* drives */
+    double lo[CRANE_NQ], hi[CRANE_NQ], accel[CRANE_NQ];   /* CraneModel.limits / .accel */
+    double tau;                /* drive.time_constant */
+    double hoist_max_accel;    /* hoist.max_accel (winch follower) */
+    double rope_min, rope_max; /* model.ROPE_MIN, ROPE_MAX */
+    /* supports */
+    double k_sup, c_sup;
+    /* rope and lead line */
+    double m_hook_load, rope_EA, rope_dead, rope_zeta;
+    double drum[3];
+    /* load-ground contact */
+    double ground_contact_z, ground_k, ground_c, ground_mu;
+    /* wind */
+    double air_density, wind_cos, wind_sin, wind_load_area, wind_boom_area;
+    /* friction */
+    double slew_friction, slew_viscous, luff_friction, tele_friction, hoist_friction;
+    double rolling_resistance, weight;
+    double eps_rot, eps_lin;   /* forces.EPS_ROT, EPS_LIN */
+    /* numerics */
+    double max_step;           /* solver.max_step */
+    /* modes and indices */
+    int hoist_mode, falls, tyres, slew_mode, luff_mode, tele_mode, travel_mode;
+    int g_origin, g_tip, g_load, g_boom_mid;
+    int n_kin, n_free;
+    int kin[CRANE_NQ], free_[CRANE_NQ];
+} crane_model;
+
 int crane_step_abi(void);
+int crane_model_size(void);
+int crane_model_ngen(void);
+
+/* x' = f(x, u): CraneModel.evaluate(x, u). Returns 0, or 1 for a singular mass matrix
+ * (then xdot is NaN). */
+int crane_rhs(const crane_model *m, const double *x, const double *u, double *xdot);
+
+/* One communication step of length h: CraneSimulator.step's RK4 loop. x_new may alias
+ * x. Returns the number of sub-steps (> 0), or -1 if a mass matrix was singular (the
+ * result is then NaN, like a non-finite solution). */
+int crane_step(const crane_model *m, const double *x, const double *u, double h, double *x_new);
 
 #endif
