@@ -23,7 +23,7 @@ PARTS_PACKAGES = (PKG / "crane_fmi", PKG / "crane_parts")
 FMUS = [
     ("LuffHydraulics", SLAVES / "luff_hydraulics_slave.py", PARTS_PACKAGES),
     ("CraneController", SLAVES / "crane_controller_slave.py", PARTS_PACKAGES),
-    # ("TruckCrane", SLAVES / "truck_crane_slave.py", (PKG / "crane_fmi", PKG / "truck_crane")),
+    ("TruckCrane", SLAVES / "truck_crane_slave.py", (PKG / "crane_fmi", PKG / "truck_crane")),
 ]
 
 

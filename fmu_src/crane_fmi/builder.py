@@ -44,7 +44,8 @@ def load_slave_class(slave_script: PathLike) -> type:
 
 
 def _ignore_caches(directory, names):
-    return [n for n in names if n == "__pycache__" or n.endswith(".pyc")]
+    # caches and hidden files (e.g. a compiler's temporary output being written)
+    return [n for n in names if n == "__pycache__" or n.endswith(".pyc") or n.startswith(".")]
 
 
 def build_fmu(slave_script: PathLike, dest_dir: PathLike,

@@ -52,6 +52,7 @@ SI_UNITS: Dict[str, UnitDefinition] = {u.name: u for u in [
     _unit("N.s/m", "TranslationalDamping", kg=1, s=-1),
     _unit("N.m/rad", "RotationalStiffness", kg=1, m=2, s=-2, rad=-1),
     _unit("N.m.s/rad", "RotationalDamping", kg=1, m=2, s=-1, rad=-1),
+    _unit("N.m2", "FlexuralRigidity", kg=1, m=3, s=-2),
     _unit("J", "Energy", kg=1, m=2, s=-2),
     _unit("W", "Power", kg=1, m=2, s=-3),
     _unit("Pa", "Pressure", kg=1, m=-1, s=-2),

@@ -1,0 +1,89 @@
+"""pythonfmu slave of the TruckCrane FMU (thin adapter over truck_crane.simulator.CraneSimulator)."""
+import os as _os
+import sys as _sys
+
+# Use the packages bundled with *this* FMU: drop cached project modules that were
+# imported from another FMU's resources or whose files are gone (fmpy deletes
+# extracted FMUs).  pythonfmu is exempt: it is imported completely.  Every folder in
+# resources/ counts as a bundled package (truck_crane is a namespace package, it
+# has no __init__.py).
+# (pythonfmu may re-run this file in a cached module whose __file__ is gone: the
+# C wrapper puts the current resources folder first on sys.path.)
+_HERE = next((d for d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__)))
+              if _os.path.isfile(_os.path.join(d, _os.path.basename(__file__)))), "")
+_BUNDLED = {n for n in (_os.listdir(_HERE) if _HERE else ()) if n != "pythonfmu"
+            and _os.path.isdir(_os.path.join(_HERE, n)) and not n.startswith((".", "_"))}
+for _key in [k for k in _sys.modules if k.split(".")[0] in _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}]:
+    _mod = _sys.modules[_key]
+    _file = getattr(_mod, "__file__", None) or next(iter(getattr(_mod, "__path__", None) or ()), "")
+    if not _os.path.exists(_file) or (_key.split(".")[0] in _BUNDLED and not _file.startswith(_HERE + _os.sep)):
+        del _sys.modules[_key]
+
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.fmi2slave import Fmi2Slave
+
+from crane_fmi.slave_base import TableSlave
+from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, INPUT_VRS, OUTPUT_VRS, TABLE
+from truck_crane.parameters import ParameterError, resolve_parameters
+from truck_crane.signals import INPUT_INDEX
+from truck_crane.simulator import CraneSimulator
+
+
+class TruckCrane(TableSlave, Fmi2Slave):
+    """18-coordinate truck-crane dynamics (Mijailovic), AD-16 parameters, drives, rope, supports."""
+
+    variable_table = TABLE
+    default_experiment_values = DEFAULT_EXPERIMENT
+
+    # __init__ stays the mixin's (cheap: pythonfmu instantiates the class at build
+    # time, and fmi2Reset re-creates the object, which is how reset works).
+    simulator = None
+
+    # ------------------------------------------------------------ life cycle
+    def exit_initialization_mode(self):
+        # The physics package validates first, so the host log carries its message
+        # (parameter name, value and allowed range, including the ranges that
+        # depend on other parameters); the mixin's own range check then passes.
+        try:
+            resolve_parameters(self.parameter_values())
+        except ParameterError as exc:
+            self.report_error(str(exc))
+            return
+        except Exception as exc:  # never let an exception reach the C wrapper
+            self.report_error(f"parameter check failed: {type(exc).__name__}: {exc}")
+            return
+        super().exit_initialization_mode()
+
+    def initialize_model(self, parameters):
+        self.simulator = self._new_simulator(parameters)
+        self.simulator.initialize(self.time)
+        hoist_force = INPUT_VRS[INPUT_INDEX["hoist.force"]]
+        if self.values[hoist_force] == 0.0:
+            # force hoist mode: start from the static rope force unless the host set one
+            self.values[hoist_force] = self.simulator.inputs[INPUT_INDEX["hoist.force"]]
+        self.simulator.set_inputs(self.values[INPUT_VRS])
+        self.values[OUTPUT_VRS] = self.simulator.outputs()
+        kernel = getattr(getattr(self.simulator.model, "eom", None), "name", "unknown")
+        self.log(f"{self.instance_name}: initialized at t={self.time:g} s, kernel {kernel}", Fmi2Status.ok)
+
+    @staticmethod
+    def _new_simulator(parameters):
+        return CraneSimulator(parameters)
+
+    def advance(self, time, step_size):
+        sim = self.simulator
+        sim.set_inputs(self.values[INPUT_VRS])
+        sim.step(step_size)
+        self.values[OUTPUT_VRS] = sim.outputs()
+
+    # ------------------------------------------------------------ FMU state
+    def get_model_state(self):
+        return None if self.simulator is None else self.simulator.get_state()
+
+    def set_model_state(self, state):
+        if state is None:
+            self.simulator = None
+            return
+        if self.simulator is None:  # a fresh instance restoring a serialized state
+            self.simulator = self._new_simulator(self.parameter_values())
+        self.simulator.set_state(state)
