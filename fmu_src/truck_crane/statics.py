@@ -42,8 +42,11 @@ def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
         unknown = ELASTIC_COORDS + [9, 10]
     else:
         rope_force = v["load.initial_rope_force"] if case == 2 else 0.0
+        q[13] = v["hoist.rope_length_start"]          # any positive length: only the tip is used
         _, d = model.evaluate(x, u, diagnostics=True)
-        q[13] = d["r"][13, 2] - model.ground_contact_z
+        # start inside the contact (static compression), away from the kink of the law
+        q[13] = d["r"][13, 2] - model.ground_contact_z \
+            + 1.5 * (model.m_hook_load * g - rope_force) / v["load.ground_stiffness"]
         unknown = ELASTIC_COORDS + [13]
     if model.hoist_mode == FORCE:
         u[6] = rope_force
