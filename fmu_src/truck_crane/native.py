@@ -20,6 +20,7 @@ forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
     coulomb()                   forces.coulomb
     rope_stiffness()            forces.rope_stiffness
     follower()                  forces.follower
+    model_lead()                CraneModel.lead
     model_rope()                CraneModel.rope
     drive_command()             CraneModel._command
     crane_rhs()                 CraneModel.evaluate (without diagnostics), section by
@@ -172,10 +173,8 @@ def build_native(dest: str | os.PathLike | None = None, force: bool = False) -> 
             last_error = exc
             continue
         try:
-            cmd = [cc, *CFLAGS, "-I", str(HEADERS[0].parent), *map(str, SOURCES), "-o", tmp, *LIBS]
-            res = subprocess.run(cmd, capture_output=True, text=True)
-            if res.returncode != 0:
-                raise OSError(f"compiling the native crane kernel failed:\n{' '.join(cmd)}\n{res.stderr}")
+            objects = [_compile_object(cc, src, d / "obj") for src in SOURCES]
+            _run([cc, *CFLAGS, *map(str, objects), "-o", tmp, *LIBS])
             os.replace(tmp, target)          # atomic: concurrent builders never see half a file
         finally:
             if os.path.exists(tmp):
@@ -184,6 +183,36 @@ def build_native(dest: str | os.PathLike | None = None, force: bool = False) -> 
         _remove_stale(d, name)
         return target
     raise OSError(f"no writable directory for the native crane kernel ({last_error})")
+
+
+def _run(cmd: list[str]) -> None:
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise OSError(f"compiling the native crane kernel failed:\n{' '.join(cmd)}\n{res.stderr}")
+
+
+def _compile_object(cc: str, src: Path, obj_dir: Path) -> Path:
+    """Object file of one source, cached by a hash of that source, the headers and the
+    flags (the generated kernel takes most of the compile time and changes rarely)."""
+    h = hashlib.sha256(src.read_bytes())
+    for path in HEADERS:
+        h.update(path.read_bytes())
+    h.update(" ".join(CFLAGS).encode())
+    obj = obj_dir / f"{src.stem}-{_platform_tag()}-{h.hexdigest()[:12]}.o"
+    if not obj.is_file():
+        obj_dir.mkdir(parents=True, exist_ok=True)
+        for old in obj_dir.glob(f"{src.stem}-{_platform_tag()}-*.o"):
+            old.unlink(missing_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".o", dir=obj_dir)
+        os.close(fd)
+        try:
+            _run([cc, *[f for f in CFLAGS if f != "-shared"], "-I", str(HEADERS[0].parent),
+                  "-c", str(src), "-o", tmp])
+            os.replace(tmp, obj)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return obj
 
 
 def _remove_stale(d: Path, keep: str) -> None:
@@ -373,7 +402,7 @@ class _CraneModel(ctypes.Structure):
         ("k_sup", ctypes.c_double), ("c_sup", ctypes.c_double),
         ("m_hook_load", ctypes.c_double), ("rope_EA", ctypes.c_double),
         ("rope_dead", ctypes.c_double), ("rope_zeta", ctypes.c_double),
-        ("drum", ctypes.c_double * 3),
+        ("drum", ctypes.c_double * 3), ("lead_ref", ctypes.c_double),
         ("ground_contact_z", ctypes.c_double), ("ground_k", ctypes.c_double),
         ("ground_c", ctypes.c_double), ("ground_mu", ctypes.c_double),
         ("air_density", ctypes.c_double), ("wind_cos", ctypes.c_double),
@@ -437,6 +466,7 @@ class NativeStepper:
         c.m_hook_load, c.rope_EA = model.m_hook_load, v["hoist.rope_EA"]
         c.rope_dead, c.rope_zeta = v["hoist.dead_length"], v["hoist.damping_ratio"]
         c.drum[:] = [float(d) for d in model.drum]
+        c.lead_ref = model.lead_ref
         c.ground_contact_z = model.ground_contact_z
         c.ground_k, c.ground_c = v["load.ground_stiffness"], v["load.ground_damping"]
         c.ground_mu = v["load.friction_coefficient"]

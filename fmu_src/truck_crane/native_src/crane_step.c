@@ -57,7 +57,7 @@ static double coulomb(double v, double f_c, double eps)
 /* forces.rope_stiffness: k = n^2 EA / (n l_u + l_dead), dk/dl_u. */
 static void rope_stiffness(double l_u, int falls, double ea, double dead, double *k, double *dk)
 {
-    double den = falls * l_u + dead;
+    double den = falls * max_py(l_u, 1e-3) + dead;
     *k = (double)(falls * falls) * ea / den;
     *dk = -(*k) * falls / den;
 }
@@ -84,16 +84,43 @@ static double follower(double v_cmd, double q, double v, double lo, double hi,
 
 /* ---- model.py ------------------------------------------------------------------- */
 
-/* CraneModel.rope: rope force on the hook and its energy split. */
+/* CraneModel.lead: lead line tip -> winch drum, its length d and gradient dd/dq. */
+static double model_lead(const crane_model *m, const double *r, const double *J, double *dd)
+{
+    const double *r0 = r + 3 * m->g_origin, *rt = r + 3 * m->g_tip;
+    const double *J0 = J + m->g_origin * NJ, *Jt = J + m->g_tip * NJ;
+    const double *dr = m->drum;
+    double dv[3], n[3], d;
+    int i, j;
+    for (i = 0; i < 3; i++)
+        dv[i] = r0[i] + (r[3 * 1 + i] * dr[0] + r[3 * 2 + i] * dr[1] + r[3 * 3 + i] * dr[2]) - rt[i];
+    d = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
+    for (i = 0; i < 3; i++)
+        n[i] = dv[i] / d;
+    for (j = 0; j < NQ; j++) {
+        double s = 0.0;
+        for (i = 0; i < 3; i++) {
+            const int c = i * NQ + j;
+            const double Jd = J0[c] + (dr[0] * J[1 * NJ + c] + dr[1] * J[2 * NJ + c] + dr[2] * J[3 * NJ + c]);
+            s += n[i] * (Jd - Jt[c]);
+        }
+        dd[j] = s;
+    }
+    return d;
+}
+
+/* CraneModel.rope: rope force on the hook and its energy split. The stretch includes
+ * the lead-line change per fall, (d - d_ref) / n. */
 static void model_rope(const crane_model *m, double q13, double qd13, double l_u, double v_w,
-                       const double *u, double *f, double *stored, double *p_d, double *p_in)
+                       double d, double dd_dt, const double *u,
+                       double *f, double *stored, double *p_d, double *p_in)
 {
     if (m->hoist_mode == CRANE_ELASTIC) {
         double k, dk, c, s, sdot, sp;
         rope_stiffness(l_u, m->falls, m->rope_EA, m->rope_dead, &k, &dk);
         c = 2.0 * m->rope_zeta * sqrt(k * m->m_hook_load);
-        s = q13 - l_u;
-        sdot = qd13 + v_w;
+        s = q13 + (d - m->lead_ref) / m->falls - l_u;
+        sdot = qd13 + dd_dt / m->falls + v_w;
         unilateral_spring(s, sdot, k, c, f, stored, p_d);
         sp = max_py(s, 0.0);
         *p_in = *f * v_w - 0.5 * dk * pow(sp, 2.0) * v_w;
@@ -101,7 +128,7 @@ static void model_rope(const crane_model *m, double q13, double qd13, double l_u
     }
     if (m->hoist_mode == CRANE_FORCE) {
         double fr = max_py(u[6], 0.0);
-        *f = fr; *stored = 0.0; *p_d = 0.0; *p_in = -fr * qd13;
+        *f = fr; *stored = 0.0; *p_d = 0.0; *p_in = -fr * (qd13 + dd_dt / m->falls);
         return;
     }
     *f = 0.0; *stored = 0.0; *p_d = 0.0; *p_in = 0.0;   /* kinematic: constraint reaction */
@@ -232,37 +259,21 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
         p_diss += pd;
     }
 
-    /* rope between tip and load, lead line tip -> drum */
-    model_rope(m, q[13], qd[13], l_u, v_w, u, &f_rope, &e, &pd, &pi);
-    Q[13] -= f_rope;
+    /* rope: falls between tip and load (q13) and the lead line tip -> drum */
+    if (m->hoist_mode != CRANE_KINEMATIC) {
+        double dd[NQ], d, t_line;
+        d = model_lead(m, r, J, dd);
+        model_rope(m, q[13], qd[13], l_u, v_w, d, dot(NQ, dd, qd), u, &f_rope, &e, &pd, &pi);
+        Q[13] -= f_rope;
+        t_line = f_rope / m->falls;
+        for (j = 0; j < NQ; j++)
+            Q[j] -= t_line * dd[j];
+    } else {
+        f_rope = 0.0; e = 0.0; pd = 0.0; pi = 0.0;
+    }
     stored += e;
     p_diss += pd;
     p_in += pi;
-    if (f_rope > 0.0) {
-        const double *r0 = r + 3 * m->g_origin, *rt = r + 3 * m->g_tip;
-        const double *J0 = J + m->g_origin * NJ, *Jt = J + m->g_tip * NJ;
-        const double *d = m->drum;
-        double dw[3], dv[3], n[3], len, t_line, ql;
-        for (i = 0; i < 3; i++) {
-            dw[i] = r0[i] + (r[3 * 1 + i] * d[0] + r[3 * 2 + i] * d[1] + r[3 * 3 + i] * d[2]);
-            dv[i] = dw[i] - rt[i];
-        }
-        len = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
-        for (i = 0; i < 3; i++)
-            n[i] = dv[i] / len;
-        t_line = f_rope / m->falls;
-        for (j = 0; j < NQ; j++) {
-            double s = 0.0;
-            for (i = 0; i < 3; i++) {
-                const int c = i * NQ + j;
-                const double Jd = J0[c] + (d[0] * J[1 * NJ + c] + d[1] * J[2 * NJ + c] + d[2] * J[3 * NJ + c]);
-                s += n[i] * (Jt[c] - Jd);
-            }
-            ql = t_line * s;
-            Q[j] += ql;
-            p_in += ql * qd[j];
-        }
-    }
 
     /* load on the ground: unilateral normal spring-damper, regularized friction */
     {

@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 1
+#define CRANE_STEP_ABI 2
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -37,6 +37,7 @@ typedef struct crane_model {
     /* rope and lead line */
     double m_hook_load, rope_EA, rope_dead, rope_zeta;
     double drum[3];
+    double lead_ref;           /* CraneModel.lead_ref: lead-line length at the start */
     /* load-ground contact */
     double ground_contact_z, ground_k, ground_c, ground_mu;
     /* wind */
