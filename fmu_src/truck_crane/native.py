@@ -451,9 +451,9 @@ class NativeStepper:
             raise OSError("the native step was written for another state layout")
         v = model.par
         # arrays the struct points to: keep references on self
-        self._p = np.ascontiguousarray(model.p, dtype=np.float64)
-        self._W = np.ascontiguousarray(model.W, dtype=np.float64)
-        self._M_ch = np.ascontiguousarray(model.M_chassis, dtype=np.float64)
+        self._p = np.array(model.p, dtype=np.float64, order="C")        # copies: a snapshot
+        self._W = np.array(model.W, dtype=np.float64, order="C")
+        self._M_ch = np.array(model.M_chassis, dtype=np.float64, order="C")
         c = _CraneModel()
         c.p, c.W, c.M_chassis = _ptr(self._p), _ptr(self._W), _ptr(self._M_ch)
         for i, (lo, hi) in model.limits.items():
@@ -493,7 +493,8 @@ class NativeStepper:
         self._rhs = lib.crane_rhs
         self._rhs.argtypes, self._rhs.restype = [vp, vp, vp, vp], ctypes.c_int
         self._step = lib.crane_step
-        self._step.argtypes, self._step.restype = [vp, vp, vp, ctypes.c_double, vp], ctypes.c_int
+        self._step.argtypes = [vp, vp, vp, ctypes.c_double, ctypes.c_double, vp]
+        self._step.restype = ctypes.c_int
         self.max_step = c.max_step
 
     @classmethod
@@ -510,9 +511,14 @@ class NativeStepper:
         self._rhs(self._cp, _ptr(x), _ptr(u), _ptr(xdot))
         return xdot
 
-    def step(self, x, u, h: float) -> np.ndarray:
-        """State after the communication interval h with inputs u held (new array)."""
+    def step(self, x, u, h: float, sub_step: float | None = None) -> np.ndarray:
+        """State after the communication interval h with inputs u held (new array).
+
+        RK4 on ``max(1, ceil(h / sub_step - 1e-9))`` equal sub-steps, as
+        ``CraneSimulator.step``; ``sub_step`` defaults to ``solver.max_step`` (pass
+        the simulator's stability-bounded ``sub_step``).
+        """
         x, u = _as_input(x, _NX), _as_input(u, _NU)
         x_new = np.empty(_NX)
-        self._step(self._cp, _ptr(x), _ptr(u), float(h), _ptr(x_new))
+        self._step(self._cp, _ptr(x), _ptr(u), float(h), float(sub_step or 0.0), _ptr(x_new))
         return x_new

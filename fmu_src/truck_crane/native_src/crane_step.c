@@ -390,11 +390,13 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
 
 /* ---- simulator.py --------------------------------------------------------------- */
 
-/* CraneSimulator.step: classical RK4 on equal sub-steps no longer than max_step. */
-int crane_step(const crane_model *m, const double *x, const double *u, double h, double *x_new)
+/* CraneSimulator.step: classical RK4 on equal sub-steps no longer than sub_step (the
+ * simulator's stability-bounded sub-step; <= 0: solver.max_step). */
+int crane_step(const crane_model *m, const double *x, const double *u, double h, double sub_step,
+               double *x_new)
 {
     double xs[NX], xt[NX], k1[NX], k2[NX], k3[NX], k4[NX];
-    double nd = ceil(h / m->max_step - 1e-9);
+    double nd = ceil(h / (sub_step > 0.0 ? sub_step : m->max_step) - 1e-9);
     int n = nd > 1.0 ? (int)nd : 1, s, i, bad = 0;
     const double dt = h / n;
     memcpy(xs, x, sizeof xs);

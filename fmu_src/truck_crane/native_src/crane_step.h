@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 2
+#define CRANE_STEP_ABI 3
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -63,9 +63,11 @@ int crane_model_ngen(void);
  * (then xdot is NaN). */
 int crane_rhs(const crane_model *m, const double *x, const double *u, double *xdot);
 
-/* One communication step of length h: CraneSimulator.step's RK4 loop. x_new may alias
- * x. Returns the number of sub-steps (> 0), or -1 if a mass matrix was singular (the
- * result is then NaN, like a non-finite solution). */
-int crane_step(const crane_model *m, const double *x, const double *u, double h, double *x_new);
+/* One communication step of length h: CraneSimulator.step's RK4 loop on equal
+ * sub-steps no longer than sub_step (<= 0: m->max_step). x_new may alias x. Returns
+ * the number of sub-steps (> 0), or -1 if a mass matrix was singular (the result is
+ * then NaN, like a non-finite solution). */
+int crane_step(const crane_model *m, const double *x, const double *u, double h, double sub_step,
+               double *x_new);
 
 #endif

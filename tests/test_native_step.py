@@ -1,0 +1,145 @@
+"""The native communication step (native_src/crane_step.c) against the Python model.
+
+``NativeStepper.rhs`` must reproduce ``CraneModel.evaluate`` and ``NativeStepper.step``
+the RK4 loop of ``CraneSimulator.step``, in every mode the scenarios use. The
+trajectory check runs both side by side over the paper's three lift-off cases
+(Table 1: 3 t at slew 0, hoist 0.25 m/s from t = 0.5 s).
+
+Relative difference of a state component: its largest deviation over the run divided
+by the largest magnitude it reaches (floor 1e-12, for components that stay at zero).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from truck_crane.model import N_X, CraneModel
+from truck_crane.native import NativeStepper
+from truck_crane.signals import INPUT_INDEX
+from truck_crane.simulator import CraneSimulator
+from truck_crane.statics import initial_state
+
+RTOL_RHS = 1e-10
+RTOL_TRAJ = 1e-9
+HOIST = INPUT_INDEX["hoist.speed_cmd"]
+
+MODES = {
+    "case1_elastic": {"load.lift_case": 1},
+    "case2_elastic": {"load.lift_case": 2},
+    "case3_elastic": {"load.lift_case": 3},
+    "case2_force_hoist": {"load.lift_case": 2, "hoist.mode": 1},
+    "rigid_rope": {"hoist.mode": 0},
+    "force_drives": {"slew.mode": 1, "luff.mode": 1, "telescope.mode": 1},
+    "tyres_force_travel": {"support.mode": 1, "travel.mode": 1},
+    "tyres_kinematic_travel": {"support.mode": 1, "travel.mode": 0},
+}
+
+
+def perturbed_inputs(rng):
+    u = rng.normal(size=14)
+    u[[1, 3, 4, 6, 8, 11, 12]] *= [2e4, 1e5, 1e4, 3e4, 1e3, 1e3, 1e3]
+    u[[0, 2, 5, 7, 9, 10]] *= 0.2
+    u[13] = 15.0 * rng.normal()
+    return u
+
+
+def rel_err(a, b, floor):
+    return np.max(np.abs(a - b) / np.maximum(np.abs(b), floor))
+
+
+def start_state(model, grounded: bool) -> np.ndarray:
+    """A plausible state without solving the statics: drives at their start values,
+    supports compressed by a quarter of the weight, the rope 1 cm stretched and, if
+    ``grounded``, the load pressed 1 mm into the ground."""
+    x = np.zeros(N_X)
+    q = model.start_coordinates()
+    q[:4] = model.weight / (4 * model.k_sup)
+    if grounded:
+        r, _, _ = model.eom.generators(q, np.zeros(18), model.p)
+        q[13] = r[13, 2] - model.ground_contact_z + 1e-3
+    x[:18] = q
+    x[36] = q[13] + (model.lead_length(q) - model.lead_ref) / model.falls - 0.01
+    return x
+
+
+@pytest.mark.parametrize("name", sorted(MODES))
+def test_rhs_matches_python(name):
+    model = CraneModel(MODES[name], backend="python")
+    st = NativeStepper(model)
+    x0 = start_state(model, grounded=MODES[name].get("load.lift_case", 1) > 1)
+    rng = np.random.default_rng(7)
+    scale = np.r_[np.full(18, 1e-3), np.full(18, 1e-2), 1e-3, 1e-2, 0.0, 0.0]
+    floor = np.r_[np.full(36, 1e-1), np.full(4, 1.0)]   # rates m/s, accelerations m/s2, powers W
+    for k in range(8):
+        x = x0 + rng.normal(size=N_X) * scale * (k > 0)
+        u = perturbed_inputs(rng) * (k > 1)
+        a, b = st.rhs(x, u), model.evaluate(x, u)
+        assert rel_err(a, b, floor) < RTOL_RHS, k
+
+
+def test_step_matches_simulator_step_from_one_state():
+    sim = CraneSimulator({"load.lift_case": 2}, backend="python")
+    sim.initialize()
+    st = NativeStepper(sim.model)
+    sim.set_input("hoist.speed_cmd", 0.25)
+    for h in (0.01, 0.0013, 0.002, 0.005):
+        x0 = sim.x.copy()
+        x_native = st.step(x0, sim.inputs, h, sub_step(sim))
+        sim.step(h)
+        floor = np.r_[np.full(18, 1e-3), np.full(18, 1e-2), np.full(4, 1.0)]
+        assert rel_err(x_native, sim.x, floor) < 1e-11, h
+
+
+def test_step_does_not_touch_its_arguments():
+    model = CraneModel(backend="python")
+    st = NativeStepper(model)
+    x, u = initial_state(model)
+    x_keep, u_keep = x.copy(), u.copy()
+    x1 = st.step(x, u, 0.01)
+    assert x1 is not x
+    np.testing.assert_array_equal(x, x_keep)
+    np.testing.assert_array_equal(u, u_keep)
+
+
+def test_singular_mass_matrix_gives_nan_not_a_crash():
+    model = CraneModel(backend="python")
+    st = NativeStepper(model)
+    x, u = initial_state(model)
+    st._M_ch[:] = 0.0
+    st._W[:] = 0.0                   # massless crane (the stepper's own copy): M_ff singular
+    assert np.all(np.isnan(st.step(x, u, 0.01)))
+
+
+# The simulator bounds its RK4 sub-step by the stiffest damped mode (sub_step). Without
+# that bound case 3 (slack rope, load resting on the ground) at solver.max_step = 2 ms
+# is ill-conditioned in the model itself: the regularized load-ground friction acts as
+# a viscous law c = mu m g / EPS_LIN with c dt / m = 9.8, outside RK4's stability
+# interval (2.8); the grounded load's creep chatters and a 1e-15 perturbation of x0
+# grows to ~2 % in qd10 within 5 s in Python alone, so no comparison to 1e-9 holds.
+TABLE1 = [(1, {}), (2, {}), (3, {})]
+
+
+def sub_step(sim):
+    return getattr(sim, "sub_step", None)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case, extra", TABLE1, ids=["case1", "case2", "case3"])
+def test_table1_trajectory_matches_python(case, extra):
+    params = {"load.lift_case": case, "load.mass": 3000.0, "slew.angle_start": 0.0, **extra}
+    sim = CraneSimulator(params, backend="python")
+    sim.initialize()
+    st = NativeStepper(sim.model)
+    h, n = 0.01, 500
+    x = sim.x.copy()
+    ref, nat = [sim.x.copy()], [x.copy()]
+    for k in range(n):
+        sim.set_input("hoist.speed_cmd", 0.25 if k * h >= 0.5 - 1e-12 else 0.0)
+        x = st.step(x, sim.inputs, h, sub_step(sim))
+        sim.step(h)
+        ref.append(sim.x.copy())
+        nat.append(x.copy())
+    ref, nat = np.array(ref), np.array(nat)
+    scale = np.maximum(np.max(np.abs(ref), axis=0), 1e-12)
+    err = np.max(np.abs(nat - ref), axis=0) / scale
+    assert np.max(err) < RTOL_TRAJ, (int(np.argmax(err)), float(np.max(err)))
