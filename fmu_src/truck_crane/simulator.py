@@ -14,7 +14,10 @@ import numpy as np
 
 from .model import I_ED, I_EI, I_LU, N_Q, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
+from .linearize import largest_rate
 from .statics import initial_state
+
+STABILITY = 2.0      # h |lambda|_max below RK4's limit of 2.78, with margin for contact changes
 
 SIDES = ((0, 1), (2, 3), (0, 2), (1, 3))     # front, rear, left, right support pairs
 
@@ -46,6 +49,9 @@ class CraneSimulator:
         """Static equilibrium start (eq. 13); in force hoist mode the hoist.force input
         is set to the static rope force unless the caller sets it afterwards."""
         self.x, u0 = initial_state(self.model)
+        # bound the RK4 sub-step by the stability limit of the stiffest (damped) mode
+        rate = largest_rate(self.model, self.x)
+        self.sub_step = min(self.model.par["solver.max_step"], STABILITY / rate)
         if self.model.hoist_mode == 1:
             self.inputs[INPUT_INDEX["hoist.force"]] = u0[6]
         self.t = float(t0)
@@ -69,7 +75,7 @@ class CraneSimulator:
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise SimulationError(f"input {INPUTS[i].name} = {self.inputs[i]!r} is not finite")
-        n = max(1, math.ceil(h / self.model.par["solver.max_step"] - 1e-9))
+        n = max(1, math.ceil(h / self.sub_step - 1e-9))
         dt = h / n
         x, u, f = self.x, self.inputs.copy(), self.model.evaluate
         for _ in range(n):

@@ -67,8 +67,19 @@ def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
         _, d = model.evaluate(xv, u, diagnostics=True)
         return (d["Q"] - d["h"])[unknown] / model.weight
 
-    sol = root(residual, x[unknown], method="hybr", options={"xtol": 1e-13})
-    if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-9:
+    def jacobian(y, h=1e-7):
+        # central differences with an absolute step: the unknowns are all small (mm, mrad)
+        cols = []
+        for i in range(len(y)):
+            e = np.zeros_like(y)
+            e[i] = h
+            cols.append((residual(y + e) - residual(y - e)) / (2 * h))
+        return np.array(cols).T
+
+    sol = root(residual, x[unknown], jac=jacobian, method="hybr", options={"xtol": 1e-14})
+    # judged by the force residual (relative to the weight), not by the solver's status:
+    # with stiffnesses of 1e13 the round-off floor of the coordinates is reached first
+    if np.max(np.abs(residual(sol.x))) > 1e-8:
         raise EquilibriumError(f"no static equilibrium found ({sol.message}); "
                                "the crane may tip over with this load and configuration")
     x[unknown] = sol.x
