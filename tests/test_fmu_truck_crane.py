@@ -380,3 +380,29 @@ def test_nan_input_refuses_the_step_and_keeps_the_state(md, unzipped, reference)
     inst.slave.freeFMUstate(state)
     inst.free()
     assert_outputs_equal(rows, reference[11:21])
+
+
+def test_the_fmu_runs_its_bundled_packages(md, unzipped):
+    inst = Instance(md, unzipped, "bundled")
+    inst.free()
+    resources = str(Path(unzipped) / "resources" / "truck_crane")
+    assert any(f"truck_crane from {resources}" in m for _, m in inst.messages), inst.messages
+
+
+def test_force_hoist_mode_starts_from_the_static_rope_force(md, unzipped):
+    """hoist.mode = 1: the hoist.force input defaults to the static rope force."""
+    parameters = {"hoist.mode": 1}
+    inst = Instance(md, unzipped, "force_hoist", parameters=parameters)
+    sim = CraneSimulator(parameters)
+    sim.initialize(0.0)
+    static = sim.inputs[INPUT_INDEX["hoist.force"]]
+    assert static > 0.0
+    assert inst.slave.getReal([inst.vr["hoist.force"]]) == [static]
+    rows = [inst.outputs()]
+    for k in range(20):
+        inst.slave.doStep(k * H, (k + 1) * H - k * H)
+        sim.step((k + 1) * H - k * H)
+        rows.append(inst.outputs())
+    inst.free()
+    sim_rows = np.array(rows)
+    assert_outputs_equal(sim_rows[-1:], sim.outputs()[None, :])

@@ -48,6 +48,24 @@ def _ignore_caches(directory, names):
     return [n for n in names if n == "__pycache__" or n.endswith(".pyc") or n.startswith(".")]
 
 
+def _build_isolated(script: Path, dest_dir: Path, staged) -> Path:
+    """``FmuBuilder.build_FMU`` without side effects on the calling process.
+
+    pythonfmu imports the slave script as a top-level module (its stem) and puts
+    the script's folder first on ``sys.path``, and leaves both behind.  A process
+    that builds an FMU and then loads it (the tests) would then run the source
+    tree's slave instead of the FMU's bundled one: pythonfmu's C wrapper imports
+    the slave module by name and gets the cached module.
+    """
+    path_before, had_module = list(sys.path), script.stem in sys.modules
+    try:
+        return Path(FmuBuilder.build_FMU(script, dest=dest_dir, project_files=staged))
+    finally:
+        sys.path[:] = [p for p in sys.path if p in path_before or p != str(script.parent)]
+        if not had_module:  # imported from the script or from pythonfmu's staging copy
+            sys.modules.pop(script.stem, None)
+
+
 def build_fmu(slave_script: PathLike, dest_dir: PathLike,
               project_files: Optional[Iterable[PathLike]] = None,
               requirements: Sequence[str] = ("numpy", "scipy"),
@@ -100,7 +118,7 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
         req = staging / "requirements.txt"
         req.write_text("".join(f"{line}\n" for line in requirements))
         staged.append(req)
-        fmu_path = Path(FmuBuilder.build_FMU(script, dest=dest_dir, project_files=staged))
+        fmu_path = _build_isolated(script, dest_dir, staged)
 
     with zipfile.ZipFile(fmu_path) as zf:
         entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}

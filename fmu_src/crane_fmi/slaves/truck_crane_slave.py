@@ -14,8 +14,7 @@ _HERE = next((d for d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file
 _BUNDLED = {n for n in (_os.listdir(_HERE) if _HERE else ()) if n != "pythonfmu"
             and _os.path.isdir(_os.path.join(_HERE, n)) and not n.startswith((".", "_"))}
 for _key in [k for k in _sys.modules if k.split(".")[0] in _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}]:
-    _mod = _sys.modules[_key]
-    _file = getattr(_mod, "__file__", None) or next(iter(getattr(_mod, "__path__", None) or ()), "")
+    _file = getattr(_sys.modules[_key], "__file__", None) or ""  # namespace packages: none
     if not _os.path.exists(_file) or (_key.split(".")[0] in _BUNDLED and not _file.startswith(_HERE + _os.sep)):
         del _sys.modules[_key]
 
@@ -64,7 +63,8 @@ class TruckCrane(TableSlave, Fmi2Slave):
         self.simulator.set_inputs(self.values[INPUT_VRS])
         self.values[OUTPUT_VRS] = self.simulator.outputs()
         kernel = getattr(getattr(self.simulator.model, "eom", None), "name", "unknown")
-        self.log(f"{self.instance_name}: initialized at t={self.time:g} s, kernel {kernel}", Fmi2Status.ok)
+        self.log(f"{self.instance_name}: initialized at t={self.time:g} s, {kernel} kernel, "
+                 f"truck_crane from {_os.path.dirname(_sys.modules[CraneSimulator.__module__].__file__)}", Fmi2Status.ok)
 
     @staticmethod
     def _new_simulator(parameters):
@@ -84,6 +84,9 @@ class TruckCrane(TableSlave, Fmi2Slave):
         if state is None:
             self.simulator = None
             return
-        if self.simulator is None:  # a fresh instance restoring a serialized state
+        if self.simulator is None:  # a fresh instance restoring a serialized state:
+            # build and initialize from the restored parameters (initialize also sets
+            # what the state tuple does not carry, e.g. the RK4 sub-step), then overwrite
             self.simulator = self._new_simulator(self.parameter_values())
+            self.simulator.initialize(self.time)
         self.simulator.set_state(state)
