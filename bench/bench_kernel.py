@@ -1,0 +1,124 @@
+"""Cost of the crane's right-hand side and real-time factor of the simulator.
+
+Usage::
+
+    python bench/bench_kernel.py [--case 1] [--duration 2.0] [--repeat 300]
+
+Prints microseconds per RHS evaluation for
+  * python:         CraneModel.evaluate on the pure-Python generated kernels,
+  * python+native:  CraneModel.evaluate (numpy) on the compiled kernels,
+  * native:         NativeStepper.rhs, the whole evaluate in C,
+and the real-time factor RTF = simulated time / wall-clock time (> 1 is faster than
+real time) of a Table 1 hoisting run (hoist 0.25 m/s from t = 0.5 s) for 10 ms and 1 ms
+communication steps, each step including the simulator's output vector:
+  * python:         CraneSimulator(backend="python"),
+  * python+native:  CraneSimulator(backend="native") with the RK4 loop in Python,
+  * native step:    the RK4 loop in one C call per step (NativeStepper.step) - the
+                    simulator's own if it has the hook, else the hook applied here.
+No assertions: figures depend on the machine.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import time
+
+import numpy as np
+
+from truck_crane.native import NativeStepper, library_path
+from truck_crane.simulator import _TIPPED, SIDES, CraneSimulator, SimulationError
+from truck_crane.statics import initial_state
+
+
+def per_call_us(f, repeat: int) -> float:
+    f()
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            f()
+        best = min(best, (time.perf_counter() - t0) / repeat)
+    return best * 1e6
+
+
+class _HookedSimulator(CraneSimulator):
+    """CraneSimulator with the proposed native-step hook applied, used only while
+    simulator.py lacks it: ``step`` as in simulator.py with its RK4 loop replaced by
+    one C call (keep in step with CraneSimulator.step until the hook lands there)."""
+
+    def __init__(self, parameters, backend="native"):
+        super().__init__(parameters, backend)
+        self._native = NativeStepper(self.model)
+
+    def step(self, h):
+        if not (h > 0.0 and math.isfinite(h)):
+            raise SimulationError(f"step size {h!r} is not a positive finite number")
+        if not np.all(np.isfinite(self.inputs)):
+            raise SimulationError("an input is not finite")
+        x = self._native.step(self.x, self.inputs, h, getattr(self, "sub_step", None))
+        if not np.all(np.isfinite(x)):
+            raise SimulationError(f"the solution became non-finite in [{self.t}, {self.t + h}]")
+        self.x = x
+        self.t += h
+        self._out = None
+        o = self.outputs()
+        if not self.tipped:
+            lift = -self.x[:4]
+            tip = self.model.par["stability.tip_lift"]
+            self.tipped = any(lift[a] > tip and lift[b] > tip for a, b in SIDES)
+            o[_TIPPED] = float(self.tipped)
+
+
+def scenario(case: int) -> dict:
+    return {"load.lift_case": case, "load.mass": 3000.0, "slew.angle_start": 0.0}
+
+
+def rtf(make, case: int, h: float, duration: float) -> float:
+    sim = make(scenario(case))
+    sim.initialize()
+    n = round(duration / h)
+    t0 = time.perf_counter()
+    for k in range(n):
+        sim.set_input("hoist.speed_cmd", 0.25 if k * h >= 0.5 - 1e-12 else 0.0)
+        sim.step(h)
+        sim.outputs()
+    return n * h / (time.perf_counter() - t0)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", type=int, default=1, help="Table 1 lift case (1, 2, 3)")
+    ap.add_argument("--duration", type=float, default=2.0, help="simulated seconds per RTF run")
+    ap.add_argument("--repeat", type=int, default=300, help="calls per RHS timing")
+    args = ap.parse_args(argv)
+
+    print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+          f"library {library_path().name if library_path() else 'none'}")
+    sims = {b: CraneSimulator(scenario(args.case), backend=b) for b in ("python", "native")}
+    x, u = initial_state(sims["python"].model)
+    u[5] = 0.25
+    stepper = NativeStepper(sims["native"].model)
+    print("RHS evaluation [us per call]")
+    rows = [("python", lambda: sims["python"].model.evaluate(x, u)),
+            ("python+native", lambda: sims["native"].model.evaluate(x, u)),
+            ("native", lambda: stepper.rhs(x, u))]
+    for name, f in rows:
+        reps = max(10, args.repeat // 10) if name == "python" else args.repeat
+        print(f"  {name:<14s} {per_call_us(f, reps):10.1f}")
+    hooked = getattr(sims["native"], "_native", None) is not None
+    native_step = (lambda p: CraneSimulator(p, backend="native")) if hooked else _HookedSimulator
+    print(f"real-time factor, Table 1 case {args.case}, {args.duration:g} s simulated "
+          "(simulated time / wall time)")
+    print(f"  {'path':<14s} {'h = 10 ms':>10s} {'h = 1 ms':>10s}")
+    paths = [("python", lambda p: CraneSimulator(p, backend="python")),
+             ("python+native", lambda p: CraneSimulator(p, backend="native")),
+             ("native step", native_step)]
+    for name, make in paths:
+        dur = min(args.duration, 1.0) if name == "python" else args.duration
+        r = [rtf(make, args.case, h, dur) for h in (0.01, 0.001)]
+        print(f"  {name:<14s} {r[0]:10.2f} {r[1]:10.2f}")
+
+
+if __name__ == "__main__":
+    main()
