@@ -13,7 +13,8 @@ real time) of a Table 1 hoisting run (hoist 0.25 m/s from t = 0.5 s) for 10 ms a
 communication steps, each step including the simulator's output vector:
   * python:         CraneSimulator(backend="python"),
   * python+native:  CraneSimulator(backend="native") with the RK4 loop in Python,
-  * native step:    the RK4 loop in one C call per step (NativeStepper.step) - the
+  * native step:    the RK4 loop in one C call per step (NativeStepper.step) and the
+                    outputs' diagnostics in C (NativeStepper.evaluate) - the
                     simulator's own if it has the hook, else the hook applied here.
 No assertions: figures depend on the machine.
 """
@@ -50,6 +51,7 @@ class _HookedSimulator(CraneSimulator):
     def __init__(self, parameters, backend="native"):
         super().__init__(parameters, backend)
         self._native = NativeStepper(self.model)
+        self.model.evaluate = self._native.evaluate     # outputs (diagnostics) in C too
 
     def step(self, h):
         if not (h > 0.0 and math.isfinite(h)):

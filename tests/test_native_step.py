@@ -77,6 +77,26 @@ def test_rhs_matches_python(name):
         assert rel_err(a, b, floor) < RTOL_RHS, k
 
 
+@pytest.mark.parametrize("name", sorted(MODES))
+def test_diagnostics_match_python(name):
+    model = CraneModel(MODES[name], backend="python")
+    st = NativeStepper(model)
+    x0 = start_state(model, grounded=MODES[name].get("load.lift_case", 1) > 1)
+    rng = np.random.default_rng(11)
+    for k in range(4):
+        x = x0 + rng.normal(size=N_X) * np.r_[np.full(18, 1e-3), np.full(18, 1e-2), 1e-3, 1e-2, 0, 0] * (k > 0)
+        u = perturbed_inputs(rng) * (k > 1)
+        _, a = st.evaluate(x, u, diagnostics=True)
+        _, b = model.evaluate(x, u, diagnostics=True)
+        assert a.keys() == b.keys()
+        for key in b:
+            if isinstance(b[key], (bool, np.bool_)):
+                assert a[key] == b[key], key
+            else:
+                scale = max(float(np.max(np.abs(b[key]))), 1.0)
+                assert np.max(np.abs(np.asarray(a[key]) - b[key])) <= 1e-10 * scale, key
+
+
 def test_step_matches_simulator_step_from_one_state():
     sim = CraneSimulator({"load.lift_case": 2}, backend="python")
     sim.initialize()

@@ -23,7 +23,8 @@ forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
     model_lead()                CraneModel.lead
     model_rope()                CraneModel.rope
     drive_command()             CraneModel._command
-    crane_rhs()                 CraneModel.evaluate (without diagnostics), section by
+    crane_evaluate()            CraneModel.evaluate (crane_rhs: without diagnostics;
+                                struct crane_diag: the diagnostics dict), section by
                                 section in the same order: generators and mass matrix,
                                 smooth forces, supports, rope, lead line, load-ground
                                 contact, wind, friction, drive inputs, kinematic
@@ -422,6 +423,17 @@ class _CraneModel(ctypes.Structure):
     ]
 
 
+class _CraneDiag(ctypes.Structure):
+    """ctypes twin of ``struct crane_diag``."""
+
+    _fields_ = [("M", ctypes.c_double * (_NQ * _NQ)), ("Q", _D18), ("h", _D18), ("drive", _D18),
+                ("r", ctypes.c_double * 45), ("vel", ctypes.c_double * 45),
+                ("support", ctypes.c_double * 4),
+                ("V", ctypes.c_double), ("T", ctypes.c_double), ("rope", ctypes.c_double),
+                ("lc", ctypes.c_double), ("dlc", ctypes.c_double),
+                ("on_ground", ctypes.c_int), ("at_stop", ctypes.c_int)]
+
+
 class NativeStepper:
     """One communication step of a :class:`~truck_crane.model.CraneModel` in one C call.
 
@@ -443,8 +455,11 @@ class NativeStepper:
         lib = load_native().library
         lib.crane_model_size.restype = ctypes.c_int
         lib.crane_model_ngen.restype = ctypes.c_int
+        lib.crane_diag_size.restype = ctypes.c_int
         if lib.crane_model_size() != ctypes.sizeof(_CraneModel):
             raise OSError("struct crane_model in the library does not match native._CraneModel")
+        if lib.crane_diag_size() != ctypes.sizeof(_CraneDiag):
+            raise OSError("struct crane_diag in the library does not match native._CraneDiag")
         if lib.crane_model_ngen() != M.N_GEN or (M.N_Q, M.N_X) != (_NQ, _NX):
             raise OSError("the native step was written for other model dimensions")
         if (M.I_LU, M.I_VW, M.I_ED, M.I_EI) != (36, 37, 38, 39):
@@ -492,6 +507,9 @@ class NativeStepper:
         vp = ctypes.c_void_p
         self._rhs = lib.crane_rhs
         self._rhs.argtypes, self._rhs.restype = [vp, vp, vp, vp], ctypes.c_int
+        self._eval = lib.crane_evaluate
+        self._eval.argtypes, self._eval.restype = [vp, vp, vp, vp, vp], ctypes.c_int
+        self._diag = _CraneDiag()
         self._step = lib.crane_step
         self._step.argtypes = [vp, vp, vp, ctypes.c_double, ctypes.c_double, vp]
         self._step.restype = ctypes.c_int
@@ -510,6 +528,22 @@ class NativeStepper:
         xdot = np.empty(_NX)
         self._rhs(self._cp, _ptr(x), _ptr(u), _ptr(xdot))
         return xdot
+
+    def evaluate(self, x, u, diagnostics: bool = False):
+        """``CraneModel.evaluate`` in C: x' and, if asked, the same diagnostics dict
+        (M, V, T, support, rope, r, vel, lc, dlc, drive, on_ground, at_stop, Q, h)."""
+        if not diagnostics:
+            return self.rhs(x, u)
+        x, u = _as_input(x, _NX), _as_input(u, _NU)
+        xdot = np.empty(_NX)
+        d = self._diag
+        self._eval(self._cp, _ptr(x), _ptr(u), _ptr(xdot), ctypes.addressof(d))
+        arr = np.ctypeslib.as_array
+        return xdot, dict(
+            M=arr(d.M).reshape(_NQ, _NQ).copy(), V=d.V, T=d.T, support=arr(d.support).copy(),
+            rope=d.rope, r=arr(d.r).reshape(-1, 3).copy(), vel=arr(d.vel).reshape(-1, 3).copy(),
+            lc=d.lc, dlc=d.dlc, drive=arr(d.drive).copy(), on_ground=bool(d.on_ground),
+            at_stop=bool(d.at_stop), Q=arr(d.Q).copy(), h=arr(d.h).copy())
 
     def step(self, x, u, h: float, sub_step: float | None = None) -> np.ndarray:
         """State after the communication interval h with inputs u held (new array).

@@ -25,6 +25,7 @@ void crane_cylinder(const double *q, const double *p, double *lc, double *dlc, d
 int crane_step_abi(void) { return CRANE_STEP_ABI; }
 int crane_model_size(void) { return (int)sizeof(crane_model); }
 int crane_model_ngen(void) { return CRANE_NGEN; }
+int crane_diag_size(void) { return (int)sizeof(crane_diag); }
 
 /* Python's max(a, b) for floats: a unless b > a. */
 static double max_py(double a, double b) { return b > a ? b : a; }
@@ -62,9 +63,9 @@ static void rope_stiffness(double l_u, int falls, double ea, double dead, double
     *dk = -(*k) * falls / den;
 }
 
-/* forces.follower: rate-limited speed follower with end stops (acceleration only). */
+/* forces.follower: rate-limited speed follower with end stops; *stop = at_end_stop. */
 static double follower(double v_cmd, double q, double v, double lo, double hi,
-                       double a_max, double tau)
+                       double a_max, double tau, int *stop)
 {
     double target = v_cmd;
     double up = sqrt(2.0 * a_max * max_py(hi - q, 0.0));
@@ -79,6 +80,7 @@ static double follower(double v_cmd, double q, double v, double lo, double hi,
         a = a_max;
     else if (a < -a_max)
         a = -a_max;
+    *stop = (v_cmd > 0.0 && hi - q < 1e-3) || (v_cmd < 0.0 && q - lo < 1e-3);
     return a;
 }
 
@@ -197,18 +199,20 @@ static double dot(int n, const double *a, const double *b)
     return s;
 }
 
-/* CraneModel.evaluate (diagnostics=False). */
-int crane_rhs(const crane_model *m, const double *x, const double *u, double *xdot)
+/* CraneModel.evaluate: x' and, if d is not NULL, the diagnostics dict. */
+int crane_evaluate(const crane_model *m, const double *x, const double *u, double *xdot,
+                   crane_diag *d)
 {
     const double *q = x, *qd = x + NQ;
     const double l_u = x[CRANE_I_LU], v_w = x[CRANE_I_VW];
     double r[NG * 3], J[NG * NJ], gam[NG * 3], WJ[NG * NJ];
     double M[NQ * NQ], h[NQ], V, dV[NQ], Phi, dPhi[NQ], lc, dlc, ddlc, vel[NG * 3];
     double Q[NQ], fr[NQ], drive_in[NQ], qdd[NQ], a_kin[NQ], f[NQ];
-    double Mff[NQ * NQ], rhs[NQ];
+    double Mff[NQ * NQ], rhs[NQ], lam[NQ];
+    int singular = 0;
     double p_diss, p_in = 0.0, stored = 0.0, a_w;
-    double f_rope, e, pd, pi;
-    int i, j, k, a, b;
+    double f_rope, e, pd, pi, s_force[4];
+    int i, j, k, a, b, on_ground = 0, at_stop = 0, stop;
     const int nk = m->n_kin, nf = m->n_free;
     const int *kin = m->kin, *fre = m->free_;
 
@@ -254,6 +258,7 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
     for (i = 0; i < 4; i++) {
         double fs;
         unilateral_spring(q[i], qd[i], m->k_sup, m->c_sup, &fs, &e, &pd);
+        s_force[i] = fs;
         Q[i] -= fs;
         stored += e;
         p_diss += pd;
@@ -278,7 +283,8 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
     /* load on the ground: unilateral normal spring-damper, regularized friction */
     {
         const double zq = r[3 * m->g_load + 2];
-        if (zq < m->ground_contact_z) {
+        on_ground = zq < m->ground_contact_z;
+        if (on_ground) {
             const double vz = vel[3 * m->g_load + 2];
             const double vx = vel[3 * m->g_load + 0], vy = vel[3 * m->g_load + 1];
             const double *Jl = J + m->g_load * NJ;
@@ -345,12 +351,15 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
     for (j = 0; j < nk; j++) {
         const int ii = kin[j];
         a_kin[j] = follower(drive_command(m, ii, u), q[ii], qd[ii], m->lo[ii], m->hi[ii],
-                            m->accel[ii], m->tau);
+                            m->accel[ii], m->tau, &stop);
+        at_stop |= stop;
     }
-    if (m->hoist_mode == CRANE_ELASTIC)
-        a_w = -follower(-u[5], l_u, -v_w, m->rope_min, m->rope_max, m->hoist_max_accel, m->tau);
-    else
+    if (m->hoist_mode == CRANE_ELASTIC) {
+        a_w = -follower(-u[5], l_u, -v_w, m->rope_min, m->rope_max, m->hoist_max_accel, m->tau, &stop);
+        at_stop |= stop;
+    } else {
         a_w = 0.0;
+    }
 
     /* partition solve: qdd[kin] prescribed, M_ff qdd[free] = f[free] - M_fk a_kin */
     for (i = 0; i < NQ; i++)
@@ -366,17 +375,17 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
         rhs[i] = f[fre[i]] - s;
     }
     if (solve_lu(nf, Mff, rhs) != 0) {
-        for (i = 0; i < NX; i++)
-            xdot[i] = NAN;
-        return 1;
+        for (i = 0; i < nf; i++)
+            rhs[i] = NAN;
+        singular = 1;
     }
     for (i = 0; i < nf; i++)
         qdd[fre[i]] = rhs[i];
     /* generalized forces the kinematic drives supply, and their power */
     for (j = 0; j < nk; j++) {
         const int ii = kin[j];
-        const double lam = dot(NQ, M + ii * NQ, qdd) - f[ii];
-        p_in += lam * qd[ii];
+        lam[j] = dot(NQ, M + ii * NQ, qdd) - f[ii];
+        p_in += lam[j] * qd[ii];
     }
 
     memcpy(xdot, qd, NQ * sizeof(double));
@@ -385,7 +394,41 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
     xdot[CRANE_I_VW] = a_w;
     xdot[CRANE_I_ED] = p_diss;
     xdot[CRANE_I_EI] = p_in;
-    return 0;
+    if (singular)
+        for (i = 0; i < NX; i++)
+            xdot[i] = NAN;
+    if (d != NULL) {
+        double Mqd[NQ];
+        memcpy(d->M, M, sizeof M);
+        for (i = 0; i < NQ; i++)
+            Mqd[i] = dot(NQ, M + i * NQ, qd);
+        d->T = 0.5 * dot(NQ, qd, Mqd);
+        d->V = V + stored;
+        memcpy(d->support, s_force, sizeof s_force);
+        memset(d->drive, 0, sizeof d->drive);
+        for (j = 0; j < nk; j++)
+            d->drive[kin[j]] = lam[j];
+        if (m->hoist_mode == CRANE_KINEMATIC)
+            f_rope = max_py(-d->drive[13], 0.0);
+        for (i = 0; i < NQ; i++)
+            d->drive[i] += drive_in[i];
+        d->rope = f_rope;
+        memcpy(d->r, r, sizeof r);
+        memcpy(d->vel, vel, sizeof vel);
+        d->lc = lc;
+        d->dlc = dlc;
+        d->on_ground = on_ground;
+        d->at_stop = at_stop;
+        memcpy(d->Q, Q, sizeof Q);
+        memcpy(d->h, h, sizeof h);
+    }
+    return singular;
+}
+
+/* CraneModel.evaluate(x, u) without diagnostics. */
+int crane_rhs(const crane_model *m, const double *x, const double *u, double *xdot)
+{
+    return crane_evaluate(m, x, u, xdot, NULL);
 }
 
 /* ---- simulator.py --------------------------------------------------------------- */

@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 3
+#define CRANE_STEP_ABI 4
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -55,6 +55,16 @@ typedef struct crane_model {
     int kin[CRANE_NQ], free_[CRANE_NQ];
 } crane_model;
 
+/* The diagnostics dict of CraneModel.evaluate(x, u, diagnostics=True). */
+typedef struct crane_diag {
+    double M[CRANE_NQ * CRANE_NQ];
+    double Q[CRANE_NQ], h[CRANE_NQ], drive[CRANE_NQ];
+    double r[CRANE_NGEN * 3], vel[CRANE_NGEN * 3];
+    double support[4];
+    double V, T, rope, lc, dlc;
+    int on_ground, at_stop;
+} crane_diag;
+
 int crane_step_abi(void);
 int crane_model_size(void);
 int crane_model_ngen(void);
@@ -62,6 +72,11 @@ int crane_model_ngen(void);
 /* x' = f(x, u): CraneModel.evaluate(x, u). Returns 0, or 1 for a singular mass matrix
  * (then xdot is NaN). */
 int crane_rhs(const crane_model *m, const double *x, const double *u, double *xdot);
+
+/* crane_rhs plus the diagnostics (d may be NULL). */
+int crane_evaluate(const crane_model *m, const double *x, const double *u, double *xdot,
+                   crane_diag *d);
+int crane_diag_size(void);
 
 /* One communication step of length h: CraneSimulator.step's RK4 loop on equal
  * sub-steps no longer than sub_step (<= 0: m->max_step). x_new may alias x. Returns
