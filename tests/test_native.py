@@ -5,6 +5,8 @@ to rounding at any state, and a simulation must not notice which one it runs on.
 """
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pytest
 
@@ -124,3 +126,14 @@ def test_hoisting_run_same_on_both_backends():
     scale = np.maximum(np.max(np.abs(b), axis=0), 1e-12)
     err = np.max(np.abs(a - b), axis=0) / scale
     assert np.max(err) <= RTOL_SIM, np.argmax(err)
+
+
+def test_auto_falls_back_to_python_without_library(monkeypatch, caplog):
+    monkeypatch.setattr(native, "_cache", {})
+    monkeypatch.setattr(native, "library_path", lambda: None)
+    monkeypatch.setenv("TRUCK_CRANE_NATIVE_BUILD", "0")
+    caplog.set_level(logging.INFO, logger="truck_crane.kernels")
+    assert load_kernels("auto").name == "python"
+    assert "native crane kernel not available" in caplog.text
+    with pytest.raises(OSError, match="TRUCK_CRANE_NATIVE_BUILD"):
+        load_kernels("native")

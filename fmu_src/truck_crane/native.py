@@ -44,8 +44,11 @@ compiler flags, ``_native/libcrane_eom-<platform>-<hash>.so``; a library built f
 other sources is never loaded. It is built by :func:`build_native` (called from
 ``build_fmu.py``) or, if missing, on first use when a C compiler exists: into the
 package's ``_native`` directory, or into the user cache directory if the package is
-read-only. Without library and compiler :func:`load_native` raises ``OSError`` and
-``truck_crane.kernels`` falls back to Python.
+read-only (set ``TRUCK_CRANE_NATIVE_BUILD=0`` to never build on first use). Without
+library and compiler :func:`load_native` raises ``OSError`` and
+``truck_crane.kernels`` falls back to Python. Object files are cached per source in
+``_native/.obj`` (hidden: the FMU builder does not bundle them), so changing
+``crane_step.c`` does not recompile the large generated kernel.
 
 Numerics: ``-O2`` without ``-ffast-math`` (IEEE semantics, no reassociation, no FMA
 contraction: ``-ffp-contract=off``), so the kernels agree with Python to rounding.
@@ -174,7 +177,7 @@ def build_native(dest: str | os.PathLike | None = None, force: bool = False) -> 
             last_error = exc
             continue
         try:
-            objects = [_compile_object(cc, src, d / "obj") for src in SOURCES]
+            objects = [_compile_object(cc, src, d / ".obj") for src in SOURCES]   # hidden: not bundled
             _run([cc, *CFLAGS, *map(str, objects), "-o", tmp, *LIBS])
             os.replace(tmp, target)          # atomic: concurrent builders never see half a file
         finally:
@@ -229,6 +232,10 @@ def _remove_stale(d: Path, keep: str) -> None:
 def _load_library() -> ctypes.CDLL:
     path = library_path()
     if path is None:
+        if os.environ.get("TRUCK_CRANE_NATIVE_BUILD", "1") == "0":
+            raise OSError(f"no {library_name()} and building on first use is disabled "
+                          "(TRUCK_CRANE_NATIVE_BUILD=0)")
+        log.warning("building the native crane kernel for this platform (about a minute, once)")
         path = build_native()
     return ctypes.CDLL(str(path))
 
