@@ -406,3 +406,16 @@ def test_force_hoist_mode_starts_from_the_static_rope_force(md, unzipped):
     inst.free()
     sim_rows = np.array(rows)
     assert_outputs_equal(sim_rows[-1:], sim.outputs()[None, :])
+
+
+def test_docs_variable_list_is_current():
+    from crane_fmi.tables.truck_crane_docs import render
+    text = (ROOT / "docs" / "fmu.md").read_text()
+    assert render(text) == text, "run: python -m crane_fmi.tables.truck_crane_docs"
+
+
+def test_ecos_command_preloads_libpython(fmu):
+    from crane_fmi.ecos_command import ecos_command, libpython_path
+    argv, env = ecos_command(fmu, stop_time=0.1, step_size=H)
+    assert libpython_path().is_file() and str(libpython_path()) in env["LD_PRELOAD"]
+    assert Path(argv[0]).is_file() and argv[1:4] == ["simulate", "--path", str(fmu.resolve())]

@@ -31,6 +31,11 @@ def _sentence(text: str) -> str:
     return text if text.endswith(".") else text + "."
 
 
+def _cell(text) -> str:
+    """Text safe inside a Markdown table cell."""
+    return str(text).replace("|", "\\|").replace("\n", " ").strip()
+
+
 def _input(signal):
     return real_input(signal.name, signal.unit, _sentence(signal.description), 0.0)
 
@@ -65,7 +70,7 @@ def parameter_markdown() -> str:
     for p in PARAMETERS.values():
         unit = "" if p.type == "Integer" else p.unit
         lines.append(f"| `{p.name}` | {p.type} | {unit} | {p.value:g} | {p.min:g} | {p.max:g} "
-                     f"| {_sentence(p.description)} | {p.basis.strip()} |")
+                     f"| {_cell(_sentence(p.description))} | {_cell(p.basis)} |")
     return "\n".join(lines)
 
 
@@ -76,5 +81,5 @@ def signal_markdown(causality: str) -> str:
     for s in signals:
         unit = "" if s.type == "Boolean" else s.unit
         lines.append(f"| {TABLE.value_reference(s.name)} | `{s.name}` | {s.type} | {unit} "
-                     f"| {_sentence(s.description)} |")
+                     f"| {_cell(_sentence(s.description))} |")
     return "\n".join(lines)
