@@ -22,10 +22,10 @@ def static(params):
 
 def test_pendulum_period_from_simulation():
     """Swing the load of a stiff crane and time the zero crossings: T = 2 pi sqrt(l/g)."""
-    stiff = {k: 1e10 for k in ("chassis.front_beam_EI", "chassis.rear_beam_EI", "chassis.long_beam_EI",
-                                "chassis.torsion_stiffness", "bearing.stiffness", "boom.EI_vertical",
-                                "boom.EI_horizontal")}
-    sim = static(dict(stiff, **{"solver.max_step": 5e-4}))
+    # stiff boom and bearing, no structural damping (whose stiff modes would force tiny steps)
+    stiff = {"bearing.stiffness": 1e10, "boom.EI_vertical": 1e10, "boom.EI_horizontal": 1e10,
+             "boom.damping_beta": 0.0, "bearing.damping_beta": 0.0}
+    sim = static(stiff)
     l, g = sim.x[13], sim.model.par["environment.gravity"]
     sim.x[9] = 0.02
     sim._out = None
