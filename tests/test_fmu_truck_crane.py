@@ -355,9 +355,9 @@ def test_parameter_out_of_range_is_an_error_naming_it(md, unzipped, name, value)
 def test_inconsistent_parameters_are_reported_by_the_physics_package(md, unzipped):
     # within its own table range, but longer than the boom can telescope
     length = PARAMETERS["boom.length_max"].value + 0.5
-    assert length <= PARAMETERS["telescope.length_start"].max
-    inst = Instance(md, unzipped, "inconsistent", parameters={"telescope.length_start": length})
-    assert any("telescope.length_start" in m for m in inst.errors()), inst.messages
+    assert length <= PARAMETERS["boom.length_start"].max
+    inst = Instance(md, unzipped, "inconsistent", parameters={"boom.length_start": length})
+    assert any("boom.length_start" in m for m in inst.errors()), inst.messages
     with pytest.raises(FMICallException):
         inst.slave.doStep(0.0, H)
     inst.free()

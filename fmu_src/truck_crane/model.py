@@ -151,7 +151,7 @@ class CraneModel:
         """q with the drives at their start parameters and no elastic deformation."""
         v = self.par
         q = np.zeros(N_Q)
-        q[11], q[12], q[15] = v["slew.angle_start"], v["luff.angle_start"], v["telescope.length_start"]
+        q[11], q[12], q[15] = v["slew.angle_start"], v["luff.angle_start"], v["boom.length_start"]
         q[13] = v["hoist.rope_length_start"]
         return q
 

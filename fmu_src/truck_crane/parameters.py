@@ -102,7 +102,7 @@ def _check_range(values, name, lo, hi):
 def _check_consistency(v: dict) -> None:
     """Ranges that depend on other parameters."""
     _check_range(v, "boom.length_max", v["boom.length_min"], v["boom.length_min"] + 2 * v["boom.section_length"])
-    _check_range(v, "telescope.length_start", v["boom.length_min"], v["boom.length_max"])
+    _check_range(v, "boom.length_start", v["boom.length_min"], v["boom.length_max"])
     _check_range(v, "luff.angle_start", v["boom.angle_min"], v["boom.angle_max"])
     _check_range(v, "boom.section_length", 0.5, v["boom.length_min"] - 0.3)
     _check_range(v, "hoist.rope_length_start", 0.5, 100.0)

@@ -37,7 +37,7 @@ def slew_90(duration: float = 30.0) -> Scenario:
 
 def luff_and_telescope(duration: float = 30.0) -> Scenario:
     """Luff down 10 degrees, then telescope out 3 m, with 2 t on the hook."""
-    return Scenario("luff_and_telescope", {"load.mass": 2000.0, "telescope.length_start": 10.0},
+    return Scenario("luff_and_telescope", {"load.mass": 2000.0, "boom.length_start": 10.0},
                     {"luff.speed_cmd": Profile.pulse(1.0, 1.0 + math.radians(10) / 0.03, -0.03, ramp=0.1),
                      "telescope.speed_cmd": Profile.pulse(10.0, 20.0, 0.3, ramp=0.1)},
                     duration=duration, output_interval=0.01,
@@ -48,7 +48,7 @@ def pick_and_carry(duration: float = 30.0) -> Scenario:
     """On tyres: lift 2 t over the front, then drive forward 10 m at 1 m/s and stop."""
     return Scenario("pick_and_carry",
                     {"support.mode": 1, "load.mass": 2000.0, "slew.angle_start": math.pi,
-                     "luff.angle_start": math.radians(60), "telescope.length_start": 9.0,
+                     "luff.angle_start": math.radians(60), "boom.length_start": 9.0,
                      "hoist.rope_length_start": 4.0},
                     {"travel.speed_cmd_x": Profile.pulse(2.0, 12.0, 1.0, ramp=2.0)},
                     duration=duration, output_interval=0.01,

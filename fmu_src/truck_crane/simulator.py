@@ -138,10 +138,10 @@ class CraneSimulator:
     # ---- state ---------------------------------------------------------------------
     def get_state(self):
         """Everything that determines the future: time, state vector, latches, inputs."""
-        return (self.t, self.x.copy(), self.tipped, self.inputs.copy())
+        return (self.t, self.x.copy(), self.tipped, self.inputs.copy(), self.sub_step)
 
     def set_state(self, state) -> None:
-        t, x, tipped, u = state
+        t, x, tipped, u, self.sub_step = state
         self.t, self.x, self.tipped = float(t), np.array(x, dtype=float), bool(tipped)
         self.inputs = np.array(u, dtype=float)
         self._out = None

@@ -33,7 +33,7 @@ def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
     g = v["environment.gravity"]
     x = np.zeros(N_X)
     q = x[:N_Q]
-    q[11], q[12], q[15] = v["slew.angle_start"], v["luff.angle_start"], v["telescope.length_start"]
+    q[11], q[12], q[15] = v["slew.angle_start"], v["luff.angle_start"], v["boom.length_start"]
     q[0:4] = model.weight / (4 * model.k_sup)
     u = np.zeros(14)
     if case == 1:
