@@ -524,10 +524,15 @@ class NativeStepper:
 
     @classmethod
     def for_model(cls, model):
-        """A stepper if ``model`` runs on the native kernels, else None."""
+        """A stepper if ``model`` runs on the native kernels, else None (also, with a
+        logged notice, if the library's step does not match this module)."""
         if getattr(model.eom, "name", None) != "native":
             return None
-        return cls(model)
+        try:
+            return cls(model)
+        except (OSError, AttributeError) as exc:
+            log.info("native crane step not available (%s); stepping in Python", exc)
+            return None
 
     def rhs(self, x, u) -> np.ndarray:
         """State derivative x' = f(x, u), as ``CraneModel.evaluate(x, u)``."""
