@@ -56,12 +56,16 @@ def pick_and_carry(duration: float = 30.0) -> Scenario:
 
 
 def overload_liftoff(duration: float = 20.0) -> Scenario:
-    """Luff a 9 t load down over the rear until the front supports lift off."""
+    """Luff a 9 t load, hanging 0.3 m above the ground, down over the rear: past the
+    tipping radius the front supports lift off and the crane tilts until the load sets
+    down on the ground."""
     return Scenario("overload_liftoff",
-                    {"load.mass": 9000.0, "luff.angle_start": math.radians(60)},
-                    {"luff.speed_cmd": Profile.pulse(1.0, 16.0, -0.05, ramp=0.2)},
+                    {"load.mass": 9000.0, "luff.angle_start": math.radians(62),
+                     "hoist.rope_length_start": 12.59},
+                    {"luff.speed_cmd": Profile.pulse(1.0, 11.0, -0.02, ramp=0.2)},
                     duration=duration, output_interval=0.01,
-                    description="Overload: 9 t luffed down at 0.05 rad/s until the front supports lift off")
+                    description="Overload: 9 t luffed down at 0.02 rad/s until the front supports "
+                                "lift off and the load sets down")
 
 
 ALL = {"table1_case1": lambda: table1_case(1), "table1_case2": lambda: table1_case(2),

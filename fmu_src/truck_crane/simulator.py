@@ -86,6 +86,14 @@ class CraneSimulator:
             x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if not np.all(np.isfinite(x)):
             raise SimulationError(f"the solution became non-finite in [{self.t}, {self.t + h}]")
+        lift = -x[:4].min()
+        if lift > self.model.par["stability.max_lift"]:
+            self.tipped = True
+            i = int(np.argmin(x[:4]))
+            raise SimulationError(
+                f"the crane tipped over at t = {self.t + h:.3f} s: support S{i} lifted {lift:.3f} m "
+                f"(beyond stability.max_lift = {self.model.par['stability.max_lift']} m, where the "
+                "model's small-tilt chassis kinematics end); state kept at t = {:.3f} s".format(self.t))
         self.x = x
         self.t += h
         self._out = None
