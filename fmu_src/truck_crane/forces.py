@@ -42,12 +42,14 @@ def follower(v_cmd: float, q: float, v: float, lo: float, hi: float, a_max: floa
     """Acceleration of a kinematic drive: rate-limited speed follower with end stops.
 
     The speed target is capped by the braking curve sqrt(2 a_max d) towards the nearer
-    limit, so the drive stops at its end stop as a real crane drive does.
+    limit (d less the distance the first-order follower lags by), so the drive stops at
+    its end stop as a real crane drive does.
     Returns (acceleration, at_end_stop).
     """
     target = v_cmd
-    up = math.sqrt(2.0 * a_max * max(hi - q, 0.0))
-    dn = math.sqrt(2.0 * a_max * max(q - lo, 0.0))
+    # distance left after the follower's lag (v tau) has been travelled
+    up = math.sqrt(2.0 * a_max * max(hi - q - max(v, 0.0) * tau, 0.0))
+    dn = math.sqrt(2.0 * a_max * max(q - lo + min(v, 0.0) * tau, 0.0))
     if target > up:
         target = up
     elif target < -dn:
