@@ -1,0 +1,221 @@
+"""The ``truck-crane`` command line (also ``python -m crane_cosim``).
+
+Verbs: ``demo``, ``run``, ``sweep``, ``plot``, ``build``, ``ssp`` (the SSP runner,
+:func:`crane_cosim.ssp.main_ssp`).  Exit status: 0 success, 2 bad input (scenario
+file, parameter, options; one ``error:`` line on stderr), 1 a failure during a run,
+130 interrupted (the CSV holds every completed row).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main", "build_parser"]
+
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported as one line, exit status 2."""
+
+
+def _progress(total, desc, enabled=True):
+    from tqdm import tqdm
+
+    # shown only for runs longer than about a second
+    return tqdm(total=total, desc=desc, unit="step", delay=1.0, disable=not enabled,
+                file=sys.stderr, leave=False)
+
+
+def _add_fmu_option(p):
+    p.add_argument("--fmu", metavar="FILE.fmu",
+                   help="TruckCrane FMU to use (default: dist/TruckCrane.fmu, built when missing or stale)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="truck-crane",
+        description="Truck-crane dynamics (Mijailovic, AD-16) as an FMU: demo, scenario runs, "
+                    "stability sweeps, plots, FMU builds and SSP systems.")
+    verbs = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
+
+    demo = verbs.add_parser("demo", help="build the FMU if needed and run the Table 1 case 1 lift through it",
+                            description="Build dist/TruckCrane.fmu if needed, run the default lift (paper "
+                                        "Table 1 case 1: 3 t, hoist 0.25 m/s) through the FMU with fmpy, "
+                                        "write result.csv and PNG plots, print a summary.")
+    demo.add_argument("--out", default="out", help="output folder (default: ./out)")
+    _add_fmu_option(demo)
+    demo.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    run = verbs.add_parser("run", help="run a scenario file (TOML)",
+                           description="Run a scenario TOML file (format: crane_cosim.scenario_files; "
+                                       "shipped ones in scenarios/). A bare name such as table1_case3 "
+                                       "means scenarios/NAME.toml.")
+    run.add_argument("scenario", metavar="SCENARIO.toml")
+    run.add_argument("--out", default="out", help="output folder (default: ./out)")
+    run.add_argument("--engine", choices=("api", "fmu"), default="api",
+                     help="api: truck_crane.api in-process (default); fmu: the TruckCrane FMU via fmpy")
+    run.add_argument("--no-plots", action="store_true", help="write the CSV only")
+    _add_fmu_option(run)
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    sweep = verbs.add_parser("sweep", help="static and dynamic stability over a grid of configurations",
+                             description="For every case of the grid: static support loads, tipping load, "
+                                         "rated load and the minimum support load during a slack-rope lift "
+                                         "through the FMU; on dask.distributed.")
+    from .sweep import add_arguments
+    add_arguments(sweep)
+    _add_fmu_option(sweep)
+
+    plot = verbs.add_parser("plot", help="PNG plots of a result CSV",
+                            description="Plot support loads, boom deflection, load sway, rope force and "
+                                        "stability margin from a result CSV (of demo or run).")
+    plot.add_argument("csv", metavar="RESULT.csv")
+    plot.add_argument("--out", help="output folder (default: the CSV's folder)")
+
+    build = verbs.add_parser("build", help="build the FMUs (build_fmu.py)",
+                             description="Build all FMUs of the project (build_fmu.py) into dist/.")
+    build.add_argument("--dest", help="output folder (default: dist/)")
+    build.add_argument("--only", nargs="*", metavar="NAME", help="build only these FMUs")
+
+    verbs.add_parser("ssp", help="SSP packages: ssp run FILE.ssp ..., ssp check FILE.ssp (see ssp --help)",
+                     add_help=False)
+    return parser
+
+
+# ------------------------------------------------------------------------ verbs
+def _resolve_scenario_path(text: str) -> Path:
+    path = Path(text)
+    if not path.exists() and path.suffix == "" and (SCENARIO_DIR / f"{text}.toml").exists():
+        return SCENARIO_DIR / f"{text}.toml"
+    return path
+
+
+def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True):
+    """Simulate ``scenario`` writing ``out_dir/result.csv`` row by row; returns (result, csv path)."""
+    from truck_crane.api import result_dtype
+
+    from .api_stream import stream_scenario
+    from .fmu_run import ensure_fmu, run_scenario_fmu
+    from .results_csv import CsvWriter
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csv_path = out_dir / "result.csv"
+    names = list(result_dtype().names)
+    n = int(round(scenario.duration / scenario.output_interval))
+    if engine == "fmu":
+        from truck_crane.parameters import resolve_parameters
+        resolve_parameters(scenario.parameters)           # one-line ParameterError before the build
+        fmu = ensure_fmu(fmu, log=lambda m: print(m, file=sys.stderr))
+    with CsvWriter(csv_path, names) as writer:
+        bar = _progress(n, scenario.name, progress)
+        try:
+            if engine == "fmu":
+                result = run_scenario_fmu(scenario, fmu, on_row=writer.write, progress=bar)
+            else:
+                result = stream_scenario(scenario, on_row=writer.write, progress=bar)
+        except KeyboardInterrupt:
+            bar.close()
+            raise _Interrupted(csv_path, writer.rows) from None
+        bar.close()
+    return result, csv_path
+
+
+class _Interrupted(Exception):
+    def __init__(self, path, rows):
+        super().__init__(f"{rows} rows written to {path}")
+
+
+def cmd_demo(args) -> int:
+    from truck_crane import scenarios
+
+    from .plots import plot_result
+    from .summary import summarize
+
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    scenario = scenarios.table1_case(1)
+    result, csv_path = run_to_csv(scenario, out, "fmu", args.fmu, not args.no_progress)
+    pngs = plot_result(result, out, title="Table 1 case 1")
+    s = summarize(result, scenario.parameters)
+    print(f"demo: {scenario.description}, {scenario.duration:g} s through the TruckCrane FMU")
+    for line in s.lines():
+        print("  " + line)
+    print(f"wrote {csv_path} and {len(pngs)} plots to {out}/ in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .plots import plot_result
+    from .scenario_files import load_scenario
+    from .summary import summarize
+
+    scenario = load_scenario(_resolve_scenario_path(args.scenario))
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    result, csv_path = run_to_csv(scenario, out, args.engine, args.fmu, not args.no_progress)
+    pngs = [] if args.no_plots else plot_result(result, out, title=scenario.name)
+    print(f"{scenario.name}: {len(result)} rows, t = 0 .. {result['time'][-1]:g} s ({args.engine} engine)")
+    for line in summarize(result, scenario.parameters).lines():
+        print("  " + line)
+    print(f"wrote {csv_path}" + (f" and {len(pngs)} plots" if pngs else "")
+          + f" in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .plots import plot_result
+    from .results_csv import read_csv
+
+    path = Path(args.csv)
+    if not path.exists():
+        raise UsageError(f"{path}: no such file")
+    try:
+        result = read_csv(path)
+        pngs = plot_result(result, Path(args.out) if args.out else path.parent, title=path.stem)
+    except (ValueError, KeyError, StopIteration) as exc:
+        raise UsageError(f"{path}: not a result CSV of truck-crane ({exc})") from None
+    print("wrote " + ", ".join(str(p) for p in pngs))
+    return 0
+
+
+def cmd_build(args) -> int:
+    from .fmu_run import build_fmus
+
+    return build_fmus(args.dest, args.only)
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import main_sweep
+
+    return main_sweep(args)
+
+
+VERBS = {"demo": cmd_demo, "run": cmd_run, "plot": cmd_plot, "build": cmd_build, "sweep": cmd_sweep}
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "ssp":
+        from .ssp import main_ssp
+        return main_ssp(argv[1:])
+    args = build_parser().parse_args(argv)
+
+    from truck_crane.parameters import ParameterError
+
+    from .scenario_files import ScenarioFileError
+    from .sweep import SweepError
+    try:
+        return VERBS[args.verb](args)
+    except (ScenarioFileError, ParameterError, SweepError, UsageError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except _Interrupted as exc:
+        print(f"interrupted: {exc}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

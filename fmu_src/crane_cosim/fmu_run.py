@@ -1,0 +1,234 @@
+"""Scenarios through the TruckCrane FMU: building it when stale, fmpy runs, reusable instances.
+
+:func:`run_scenario_fmu` drives the FMU with :func:`fmpy.simulate_fmu` (an input
+table sampled on the output grid, start values from the scenario's parameters); it
+returns the same structured array as :func:`truck_crane.api.run_scenario`.
+:class:`CraneFmu` keeps one instantiated FMU for many runs (``fmi2Reset`` between
+them), as the sweep workers do.
+
+pythonfmu binaries must not be unloaded while the interpreter lives (fmpy's
+``freeInstance`` does ``dlclose``; that corrupts the heap at exit), so instances are
+released with ``fmi2FreeInstance`` only.
+"""
+from __future__ import annotations
+
+import atexit
+import math
+import runpy
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from truck_crane.api import result_dtype
+from truck_crane.parameters import PARAMETERS, resolve_parameters
+from truck_crane.signals import INPUTS, OUTPUTS
+
+__all__ = ["ROOT", "default_fmu_path", "fmu_is_stale", "ensure_fmu", "input_table",
+           "run_scenario_fmu", "CraneFmu"]
+
+ROOT = Path(__file__).resolve().parents[2]          # repository (editable install)
+BUILD_SCRIPT = ROOT / "build_fmu.py"
+SOURCE_DIRS = (ROOT / "fmu_src" / "truck_crane", ROOT / "fmu_src" / "crane_fmi")
+SOURCE_SUFFIXES = {".py", ".toml", ".c", ".h", ".json"}
+OUT_NAMES = [s.name for s in OUTPUTS]
+
+
+def default_fmu_path() -> Path:
+    """``dist/TruckCrane.fmu`` of the repository."""
+    return ROOT / "dist" / "TruckCrane.fmu"
+
+
+def _sources():
+    yield BUILD_SCRIPT
+    for d in SOURCE_DIRS:
+        for p in d.rglob("*"):
+            if p.suffix in SOURCE_SUFFIXES and "__pycache__" not in p.parts and p.is_file():
+                yield p
+
+
+def fmu_is_stale(fmu: Path) -> bool:
+    """True if ``fmu`` is missing or older than any source it is built from."""
+    fmu = Path(fmu)
+    if not fmu.exists():
+        return True
+    built = fmu.stat().st_mtime
+    return any(p.stat().st_mtime > built for p in _sources())
+
+
+def build_fmus(dest=None, only=("TruckCrane",)) -> int:
+    """Run build_fmu.py's ``main`` in-process; returns its exit status."""
+    if not BUILD_SCRIPT.exists():
+        raise FileNotFoundError(f"{BUILD_SCRIPT} not found: building FMUs needs the source checkout")
+    argv = ["--dest", str(dest or ROOT / "dist")] + (["--only", *only] if only else [])
+    return runpy.run_path(str(BUILD_SCRIPT), run_name="build_fmu")["main"](argv)
+
+
+def ensure_fmu(path=None, log=print) -> Path:
+    """The TruckCrane FMU at ``path`` (default dist/), built first if missing or stale.
+
+    An explicit ``path`` outside the repository's dist/ is used as it is.
+    """
+    path = Path(path) if path else default_fmu_path()
+    if path.resolve() != default_fmu_path().resolve():
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: no such FMU")
+        return path
+    if fmu_is_stale(path):
+        log(f"building {path} (missing or older than its sources) ...")
+        if build_fmus(path.parent) != 0:
+            raise RuntimeError("build_fmu.py failed")
+    return path
+
+
+def input_table(scenario) -> np.ndarray | None:
+    """fmpy input signals: every input sampled at t_k = k * output_interval.
+
+    Sampling on the output grid gives the FMU exactly the values that
+    :func:`truck_crane.api.run_scenario` applies at the start of each step; inputs
+    without a command are held at 0 (their start value).
+    """
+    h = scenario.output_interval
+    n = int(round(scenario.duration / h))
+    t = np.arange(n + 1) * h
+    names = [s.name for s in INPUTS]
+    table = np.zeros(n + 1, dtype=[("time", float)] + [(name, float) for name in names])
+    table["time"] = t
+    for name in scenario.commands:
+        p = scenario.commands[name]
+        table[name] = [p(tk) for tk in t] if callable(p) else float(p)
+    return table
+
+
+def start_values(parameters: dict) -> dict:
+    """FMU start values (typed) of the scenario's parameter overrides, validated."""
+    resolve_parameters(parameters)          # ParameterError with name and range
+    return {k: int(v) if PARAMETERS[k].type == "Integer" else float(v) for k, v in parameters.items()}
+
+
+class CraneFmu:
+    """One extracted, instantiated TruckCrane FMU, reused across runs.
+
+    Parameters
+    ----------
+    fmu_path : path-like
+    name : str
+        Instance name.
+    """
+
+    def __init__(self, fmu_path, name="crane"):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.fmu_path = str(fmu_path)
+        self.md = read_model_description(self.fmu_path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self._dir = extract(self.fmu_path)
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.slave.instantiate()
+        self.runs = 0
+        self._fresh = True
+        self._real_out = [self.vr[s.name] for s in OUTPUTS if s.type == "Real"]
+        self._bool_out = [self.vr[s.name] for s in OUTPUTS if s.type == "Boolean"]
+        self._order = np.argsort([i for i, s in enumerate(OUTPUTS) if s.type == "Real"]
+                                 + [i for i, s in enumerate(OUTPUTS) if s.type == "Boolean"])
+        atexit.register(self.close)
+
+    def reset(self):
+        """fmi2Reset unless the instance is fresh."""
+        if not self._fresh:
+            self.slave.reset()
+        self._fresh = False
+        self.runs += 1
+
+    def initialize(self, parameters: dict):
+        """Reset, set the parameters (start values) and initialize at t = 0."""
+        self.reset()
+        s = self.slave
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        for name, value in start_values(parameters).items():
+            if isinstance(value, int):
+                s.setInteger([self.vr[name]], [value])
+            else:
+                s.setReal([self.vr[name]], [value])
+        s.exitInitializationMode()
+
+    def outputs(self) -> np.ndarray:
+        """All outputs in ``truck_crane.signals.OUTPUTS`` order (Booleans as 0.0/1.0)."""
+        values = list(self.slave.getReal(self._real_out)) + [float(b) for b in self.slave.getBoolean(self._bool_out)]
+        return np.asarray(values, dtype=float)[self._order]
+
+    def simulate(self, scenario, on_row=None, progress=None) -> np.ndarray:
+        """:func:`run_scenario_fmu` on this instance."""
+        from fmpy import simulate_fmu
+
+        self.reset()
+        h = scenario.output_interval
+        n = int(round(scenario.duration / h))
+        start = start_values(scenario.parameters)
+        seen = [0]
+
+        def step_finished(time, recorder):
+            if on_row is not None:
+                for row in recorder.rows[seen[0]:]:
+                    on_row(_reorder(row, recorder))
+                seen[0] = len(recorder.rows)
+            if progress is not None:
+                progress.update(1)
+            return True
+
+        result = simulate_fmu(self.fmu_path, model_description=self.md, fmu_instance=self.slave,
+                              start_time=0.0, stop_time=n * h, output_interval=h, step_size=h,
+                              start_values=start, input=input_table(scenario), output=OUT_NAMES,
+                              step_finished=step_finished if (on_row or progress) else None,
+                              terminate=True)
+        out = np.empty(len(result), dtype=result_dtype())
+        for name in out.dtype.names:
+            out[name] = result[name].astype(float)
+        if on_row is not None and seen[0] == 0 and len(out):      # no steps taken
+            on_row(list(out.view(float).reshape(len(out), -1)[0]))
+        return out
+
+    def close(self):
+        """fmi2FreeInstance (no dlclose) and remove the extracted files."""
+        if self.slave is not None:
+            try:
+                self.slave.fmi2FreeInstance(self.slave.component)
+            finally:
+                self.slave = None
+                shutil.rmtree(self._dir, ignore_errors=True)
+
+
+def _reorder(row, recorder):
+    index = getattr(recorder, "_crane_index", None)
+    if index is None:
+        index = recorder._crane_index = {c[0]: i for i, c in enumerate(recorder.cols)}
+    return [float(row[0])] + [float(row[index[n]]) for n in OUT_NAMES]
+
+
+def run_scenario_fmu(scenario, fmu_path, on_row=None, progress=None) -> np.ndarray:
+    """Simulate ``scenario`` through the TruckCrane FMU with fmpy.simulate_fmu.
+
+    Parameters
+    ----------
+    scenario : truck_crane.api.Scenario
+    fmu_path : path-like
+    on_row : callable, optional
+        Called with each output row (time first, then OUTPUTS order) as it is recorded.
+    progress : tqdm-like, optional
+        ``update(1)`` per communication step.
+
+    Returns
+    -------
+    numpy structured array
+        Same fields as :func:`truck_crane.api.run_scenario`.
+    """
+    if not (scenario.output_interval > 0 and math.isfinite(scenario.duration)):
+        raise ValueError("output_interval must be positive")
+    fmu = CraneFmu(fmu_path, name=scenario.name)
+    try:
+        return fmu.simulate(scenario, on_row=on_row, progress=progress)
+    finally:
+        fmu.close()

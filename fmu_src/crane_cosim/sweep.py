@@ -1,0 +1,279 @@
+"""Stability sweeps: static support loads, tipping and rated load, dynamic lift-off check.
+
+A case is one point of the product grid over boom length, luffing angle (radius),
+slew angle, load mass and ground stiffness (or any parameters, from a TOML grid).
+For each case:
+
+- ``radius``, ``S0..S3.static``: :func:`truck_crane.stability.working_radius` and
+  :func:`~truck_crane.stability.static_support_forces` (load hanging);
+- ``tipping_load``: :func:`~truck_crane.stability.tipping_load`; ``rated_load`` by
+  the percentage rule of :data:`~truck_crane.stability.RATED_FRACTION` (85 % on
+  outriggers, 75 % on tyres; what ``rated_load`` computes, without a second bisection);
+- ``min_dynamic_support``: smallest support load during the slack-rope lift (lift
+  case 3, hoisting at the rated 0.25 m/s from 0.5 s) through the TruckCrane FMU;
+  ``dynamic_lift_off`` 1 if a support lifted off.
+
+Cases run on dask.distributed (an embedded LocalCluster, one single-threaded process
+per core, or ``--scheduler ADDRESS``).  Each worker process loads the FMU once
+(:data:`_WORKER_FMUS`) and resets it between cases.
+
+Grid TOML::
+
+    [grid]                              # parameter name = list of values (product)
+    "boom.length_start" = [8.0, 12.0]
+    "luff.angle_start" = [0.7, 0.9, 1.1]
+    [fixed]                             # overrides common to every case
+    "support.mode" = 0
+    [lift]
+    duration = 3.0                      # s
+    hoist_speed = 0.25                  # m/s
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameters
+from truck_crane.scenarios import HOIST_SPEED, HOIST_START
+
+__all__ = ["SweepError", "grid_cases", "evaluate_case", "run_sweep", "table_array", "write_table",
+           "main_sweep", "add_arguments"]
+
+AXES = {  # CLI option -> (parameter, unit conversion to SI)
+    "boom_length": ("boom.length_start", 1.0),
+    "luff_deg": ("luff.angle_start", math.pi / 180),
+    "slew_deg": ("slew.angle_start", math.pi / 180),
+    "load_mass": ("load.mass", 1.0),
+    "ground_stiffness": ("ground.stiffness", 1.0),
+}
+RESULT_COLUMNS = ("radius", "S0.static", "S1.static", "S2.static", "S3.static", "tipping_load",
+                  "rated_load", "min_dynamic_support", "dynamic_lift_off")
+LIFT_DURATION = 3.0
+STEP = 0.01
+
+
+class SweepError(ValueError):
+    """A malformed grid (file or options): one-line message."""
+
+
+# ------------------------------------------------------------------------ grid
+def grid_cases(grid: dict, fixed: dict | None = None) -> list[dict]:
+    """Parameter dicts of the product grid (``grid``: name -> values), ``fixed`` merged in."""
+    for name, values in grid.items():
+        if name not in PARAMETERS:
+            raise SweepError(f"grid.{name}: not a parameter of the model")
+        if not values:
+            raise SweepError(f"grid.{name}: needs at least one value")
+    names = list(grid)
+    cases = [dict(fixed or {}, **dict(zip(names, combo))) for combo in itertools.product(*grid.values())]
+    for case in cases:
+        resolve_parameters(case)         # ParameterError names the value out of range
+    return cases
+
+
+def load_grid(path) -> tuple[dict, dict, dict]:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{path}: not valid TOML ({exc})") from None
+    for key in data:
+        if key not in ("grid", "fixed", "lift"):
+            raise SweepError(f"{path}: {key} is not a sweep key (expected: grid, fixed, lift)")
+    grid = data.get("grid", {})
+    for name, values in grid.items():
+        if not isinstance(values, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                   for v in values):
+            raise SweepError(f'{path}: grid."{name}" must be a list of numbers')
+    lift = data.get("lift", {})
+    for key in lift:
+        if key not in ("duration", "hoist_speed"):
+            raise SweepError(f"{path}: lift.{key} is not a key (expected: duration, hoist_speed)")
+    return grid, data.get("fixed", {}), lift
+
+
+# ------------------------------------------------------------------------ one case
+_WORKER_FMUS: dict = {}          # fmu path -> CraneFmu, one per process
+
+
+def _worker_fmu(fmu_path):
+    fmu = _WORKER_FMUS.get(str(fmu_path))
+    if fmu is None:
+        from .fmu_run import CraneFmu
+        fmu = _WORKER_FMUS[str(fmu_path)] = CraneFmu(fmu_path, name=f"sweep-{os.getpid()}")
+    return fmu
+
+
+def worker_info() -> dict:
+    """``{pid, loads, runs}`` of this process's cached FMUs (for tests and the bench)."""
+    return {"pid": os.getpid(), "loads": len(_WORKER_FMUS),
+            "runs": sum(f.runs for f in _WORKER_FMUS.values())}
+
+
+def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, h=STEP):
+    """Slack-rope lift (case 3) through ``fmu``: (min support load [N], any support lifted)."""
+    fmu.initialize(dict(params, **{"load.lift_case": 3}))
+    s = fmu.slave
+    vr_cmd = fmu.vr["hoist.speed_cmd"]
+    vr_min = fmu.vr["stability.min_support_force"]
+    vr_lifted = [fmu.vr[f"S{i}.lifted"] for i in range(4)]
+    ramp_end = HOIST_START + 0.02
+    n = int(round(duration / h))
+    smin = s.getReal([vr_min])[0]
+    lifted = any(s.getBoolean(vr_lifted))
+    for k in range(n):
+        t = k * h
+        cmd = float(np.interp(t, (0.0, HOIST_START, ramp_end), (0.0, 0.0, hoist_speed)))
+        s.setReal([vr_cmd], [cmd])
+        s.doStep(t, (k + 1) * h - t)
+        smin = min(smin, s.getReal([vr_min])[0])
+        lifted = lifted or any(s.getBoolean(vr_lifted))
+    return float(smin), bool(lifted)
+
+
+def evaluate_case(params: dict, fmu_path, lift_duration=LIFT_DURATION, hoist_speed=HOIST_SPEED) -> dict:
+    """Static and dynamic results of one case (runs in a worker)."""
+    from truck_crane import stability
+
+    p = dict(params, **{"load.lift_case": 1})
+    mode = int(resolve_parameters(p)["support.mode"])
+    support = stability.static_support_forces(p)
+    tipping = stability.tipping_load(p)
+    smin, lifted = dynamic_min_support(_worker_fmu(fmu_path), params, lift_duration, hoist_speed)
+    row = {"radius": stability.working_radius(p)}
+    row.update({f"S{i}.static": float(support[i]) for i in range(4)})
+    row.update(tipping_load=tipping, rated_load=stability.RATED_FRACTION[mode] * tipping,
+               min_dynamic_support=smin, dynamic_lift_off=float(lifted))
+    return row
+
+
+# ------------------------------------------------------------------------ many cases
+def run_sweep(cases, fmu_path, scheduler=None, n_workers=None, serial=False, progress=True,
+              lift_duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, info=None) -> list[dict]:
+    """Evaluate ``cases`` (parameter dicts); rows in case order, parameters included.
+
+    ``serial`` runs in this process; otherwise on a dask cluster at ``scheduler`` or
+    an embedded ``LocalCluster(n_workers, threads_per_worker=1, processes=True)``.
+    ``info``, a list, receives :func:`worker_info` of every worker afterwards.
+    """
+    from tqdm import tqdm
+
+    fmu_path = str(fmu_path)
+    bar = tqdm(total=len(cases), desc="sweep", unit="case", delay=1.0, disable=not progress,
+               file=sys.stderr, leave=False)
+    try:
+        if serial:
+            rows = []
+            for case in cases:
+                rows.append(evaluate_case(case, fmu_path, lift_duration, hoist_speed))
+                bar.update(1)
+            if info is not None:
+                info.append(worker_info())
+        else:
+            rows = _run_dask(cases, fmu_path, scheduler, n_workers, bar, lift_duration, hoist_speed, info)
+    finally:
+        bar.close()
+    return [dict(case, **row) for case, row in zip(cases, rows)]
+
+
+def _run_dask(cases, fmu_path, scheduler, n_workers, bar, lift_duration, hoist_speed, info):
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=n_workers or os.cpu_count(), threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+    client = Client(cluster if cluster is not None else scheduler)
+    try:
+        futures = client.map(evaluate_case, cases, fmu_path=fmu_path, lift_duration=lift_duration,
+                             hoist_speed=hoist_speed, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        rows = [None] * len(cases)
+        for future in as_completed(futures):
+            rows[index[future.key]] = future.result()
+            bar.update(1)
+        if info is not None:
+            info.extend(client.run(worker_info).values())
+        return rows
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def table_array(rows: list[dict]) -> np.ndarray:
+    names = list(rows[0])
+    return np.array([tuple(float(r[n]) for n in names) for r in rows], dtype=[(n, float) for n in names])
+
+
+def write_table(rows, path) -> Path:
+    from .results_csv import CsvWriter
+
+    names = list(rows[0])
+    with CsvWriter(path, names) as w:
+        for r in rows:
+            w.write([r[n] for n in names])
+    return Path(path)
+
+
+# ------------------------------------------------------------------------ command line
+def add_arguments(p):
+    p.add_argument("--grid", metavar="GRID.toml", help="grid file ([grid], [fixed], [lift]); "
+                   "axis options below are added to it")
+    p.add_argument("--boom-length", type=float, nargs="+", metavar="M", help="boom lengths [m]")
+    p.add_argument("--luff-deg", type=float, nargs="+", metavar="DEG", help="luffing angles [deg] (set the radius)")
+    p.add_argument("--slew-deg", type=float, nargs="+", metavar="DEG", help="slew angles [deg]")
+    p.add_argument("--load-mass", type=float, nargs="+", metavar="KG", help="load masses [kg]")
+    p.add_argument("--ground-stiffness", type=float, nargs="+", metavar="N/M", help="ground stiffness under a pad [N/m]")
+    p.add_argument("--tyres", action="store_true", help="on tyres (support.mode 1) instead of outriggers")
+    p.add_argument("--lift-duration", type=float, help=f"simulated time of the dynamic lift [s] (default {LIFT_DURATION:g})")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler of an existing cluster (tcp://host:8786)")
+    p.add_argument("--workers", type=int, help="workers of the embedded LocalCluster (default: cores)")
+    p.add_argument("--serial", action="store_true", help="no dask: run the cases in this process")
+    p.add_argument("--out", default="out", help="output folder for sweep.csv and plots (default: ./out)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _cases_from_args(args):
+    grid, fixed, lift = load_grid(args.grid) if args.grid else ({}, {}, {})
+    for option, (name, scale) in AXES.items():
+        values = getattr(args, option)
+        if values:
+            grid[name] = [v * scale for v in values]
+    if args.tyres:
+        fixed["support.mode"] = 1
+    if not grid:
+        # default chart: three boom lengths, five luffing angles, 3 t over the rear
+        grid = {"boom.length_start": [8.0, 12.0, 16.0],
+                "luff.angle_start": [math.radians(a) for a in (30, 40, 50, 60, 70)]}
+    duration = args.lift_duration or lift.get("duration", LIFT_DURATION)
+    return grid_cases(grid, fixed), duration, lift.get("hoist_speed", HOIST_SPEED)
+
+
+def main_sweep(args) -> int:
+    from .fmu_run import ensure_fmu
+    from .plots import plot_sweep
+
+    cases, duration, speed = _cases_from_args(args)
+    if not duration > 0:
+        raise SweepError("--lift-duration must be positive")
+    fmu = ensure_fmu(args.fmu, log=lambda m: print(m, file=sys.stderr))
+    t0 = time.perf_counter()
+    rows = run_sweep(cases, fmu, scheduler=args.scheduler, n_workers=args.workers, serial=args.serial,
+                     progress=not args.no_progress, lift_duration=duration, hoist_speed=speed)
+    wall = time.perf_counter() - t0
+    out = Path(args.out)
+    csv_path = write_table(rows, out / "sweep.csv")
+    pngs = plot_sweep(table_array(rows), out)
+    print(f"sweep: {len(rows)} cases in {wall:.1f} s ({len(rows) / wall:.2f} cases/s)")
+    print(f"wrote {csv_path} and {len(pngs)} plots to {out}/")
+    return 0
