@@ -1,0 +1,141 @@
+"""Natural frequencies of the linearized model against single-mode closed forms."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import scipy.linalg
+
+from truck_crane.linearize import dominant_mode, natural_modes
+from truck_crane.model import GAP_MID
+from truck_crane.simulator import CraneSimulator
+
+from .context import Context, Section, g, md_table
+
+# Decoupling configuration for the closed forms: stiff chassis, bearing and supports,
+# rigid rope (the same idealization the single-mode formulas make).
+RIGID_CRANE = {"chassis.front_beam_EI": 1e13, "chassis.rear_beam_EI": 1e13, "chassis.long_beam_EI": 1e13,
+               "chassis.torsion_stiffness": 1e12, "bearing.stiffness": 1e12,
+               "ground.stiffness": 1e10, "outrigger.stiffness": 1e11, "hoist.mode": 0}
+# Rigid body on the four supports: everything stiff except the support springs; no load.
+RIGID_ON_SUPPORTS = dict(RIGID_CRANE, **{"boom.EI_vertical": 1e12, "boom.EI_horizontal": 1e12,
+                                         "load.mass": 0.0, "load.hook_mass": 1.0})
+del RIGID_ON_SUPPORTS["ground.stiffness"], RIGID_ON_SUPPORTS["outrigger.stiffness"]
+
+Q_LABEL = {0: "support S0", 1: "support S1", 2: "support S2", 3: "support S3", 4: "front beam",
+           5: "rear beam", 6: "long. beam", 7: "boom, slewing plane", 8: "boom, luffing plane",
+           9: "load sway in boom plane", 10: "load sway normal to boom plane", 11: "slew",
+           12: "luff", 13: "rope / hook", 14: "bearing tilt", 15: "telescope"}
+
+
+def static(params):
+    sim = CraneSimulator(params)
+    sim.initialize()
+    return sim
+
+
+def boom_modal_mass(v, L, q12, load_vertical):
+    """Single-mode mass of v(z) = q z^2 / L: sum m (z^2/L)^2 over the sections (Gauss),
+    plus the head (and, in the luffing plane, the hook load following the tip) at L^2."""
+    L0, ls = v["boom.length_min"], v["boom.section_length"]
+    e = L - L0
+    gauss = [(-math.sqrt(0.6), 5 / 9), (0.0, 8 / 9), (math.sqrt(0.6), 5 / 9)]
+    m = 0.0
+    for ms, a, b in [(v["boom.base_mass"], 0.0, L0),
+                     (v["boom.middle_mass"], L0 - GAP_MID - ls + e / 2, L0 - GAP_MID + e / 2),
+                     (v["boom.fly_mass"], L0 - ls + e, L)]:
+        c, h = (a + b) / 2, (b - a) / 2
+        m += sum(ms * w / 2 * ((c + x * h) ** 2 / L) ** 2 for x, w in gauss)
+    m += v["boom.head_mass"] * L * L
+    m += load_vertical * (v["load.mass"] + v["load.hook_mass"]) * (L * math.cos(q12)) ** 2
+    return m
+
+
+def _modal_table(model, x):
+    w, shapes, coords = natural_modes(model, x)
+    _, d = model.evaluate(x, np.zeros(14), diagnostics=True)
+    M = d["M"][np.ix_(coords, coords)]
+    rows = []
+    for i in range(len(w)):
+        share = shapes[:, i] * (M @ shapes[:, i])
+        k = int(np.argmax(share))
+        rows.append((float(w[i] / (2 * math.pi)), int(coords[k]), float(share[k] / share.sum())))
+    return rows
+
+
+def section_modes(ctx: Context) -> Section:
+    t0 = time.perf_counter()
+    comp, numbers = [], {"closed_form": {}}
+    # pendulum on the decoupled crane with a stiff boom too; boom on the decoupled crane
+    sim_p = static(dict(RIGID_CRANE, **{"boom.EI_vertical": 1e11, "boom.EI_horizontal": 1e11}))
+    sim = static(RIGID_CRANE)
+    v, x = sim.model.par, sim.x
+    L, q12, l = x[15], x[12], x[13]
+    grav = v["environment.gravity"]
+    cases = [("load pendulum in boom plane (q9)", 9, math.sqrt(grav / l), f"sqrt(g/l), l = q13 = {g(l)} m"),
+             ("load pendulum normal to boom plane (q10)", 10, math.sqrt(grav / l), "sqrt(g/l)"),
+             ("boom bending, luffing plane (q8)", 8,
+              math.sqrt(4 * v["boom.EI_vertical"] / L / boom_modal_mass(v, L, q12, 1)),
+              "sqrt(4 EI_v / L / m*), hook load following the tip"),
+             ("boom bending, slewing plane (q7)", 7,
+              math.sqrt(4 * v["boom.EI_horizontal"] / L / boom_modal_mass(v, L, q12, 0)),
+              "sqrt(4 EI_h / L / m*), load not following")]
+    for label, c, w_closed, formula in cases:
+        s_ = sim_p if c in (9, 10) else sim
+        w_model = dominant_mode(s_.model, s_.x, c)
+        numbers["closed_form"][label] = {"closed_Hz": w_closed / (2 * math.pi), "model_Hz": w_model / (2 * math.pi),
+                                         "rel": w_model / w_closed - 1}
+        comp.append([label, formula, g(w_closed / (2 * math.pi), 5), g(w_model / (2 * math.pi), 5),
+                     f"{100 * (w_model / w_closed - 1):+.2f} %"])
+    # rigid body on the four support springs: heave, roll, pitch
+    sim = static(RIGID_ON_SUPPORTS)
+    model, xs = sim.model, sim.x
+    p = model.p
+    names = model.eom.P_NAMES
+    xF, xR, b = (p[names.index(n)] for n in ("xF", "xR", "bY"))
+    X = np.array([xF, xF, xR, xR])
+    Y = np.array([b, -b, b, -b])
+    A = -np.column_stack([np.ones(4), Y, -X])          # (heave w, roll, pitch) -> q0..q3
+    Tm = np.zeros((18, 3))
+    Tm[:4] = A
+    _, d = model.evaluate(xs, np.zeros(14), diagnostics=True)
+    M3 = Tm.T @ d["M"] @ Tm
+    K3 = model.k_sup * A.T @ A
+    w3, s3 = scipy.linalg.eigh(K3, M3)
+    w3 = np.sqrt(w3)
+    w_all, _, _ = natural_modes(model, xs)
+    for i, w in enumerate(w3):
+        kind = ["heave", "roll", "pitch"][int(np.argmax(np.abs(s3[:, i]) * np.sqrt(np.diag(M3))))]
+        nearest = float(w_all[np.argmin(np.abs(w_all - w))])
+        label = f"rigid crane on supports, mode {i + 1} (mostly {kind})"
+        numbers["closed_form"][label] = {"closed_Hz": w / (2 * math.pi), "model_Hz": nearest / (2 * math.pi),
+                                         "rel": nearest / w - 1}
+        comp.append([label, "3-DOF plate: K = k A^T A, M = A^T M(q0) A", g(w / (2 * math.pi), 5),
+                     g(nearest / (2 * math.pi), 5), f"{100 * (nearest / w - 1):+.2f} %"])
+    # the AD-16 crane as built, Table 1 configuration
+    sim = static({})
+    rows = _modal_table(sim.model, sim.x)
+    numbers["ad16_modes_Hz"] = [{"f": f, "coordinate": c, "share": s} for f, c, s in rows]
+    spec = [[i + 1, g(f, 4), f"q{c} ({Q_LABEL.get(c, '')})", f"{100 * s:.0f} %"] for i, (f, c, s) in enumerate(rows)]
+    md = f"""`truck_crane.linearize.natural_modes`: eigenvalues of K q = w^2 M q, with K the
+central-difference Jacobian of the generalized forces and M the mass matrix, about the
+static state (contacts as they are there).
+
+Closed forms, each against the model's mode with the largest kinetic share in that
+coordinate (`dominant_mode`) or, for the support modes, the nearest model frequency.
+The pendulum and boom forms are evaluated on a decoupled variant of the crane (stiff
+chassis, bearing and ground, rigid rope: {', '.join(f'`{k}`' for k in RIGID_CRANE)};
+for the pendulum also a stiff boom, EI = 1e11 N m^2 in both planes) — the idealization
+the single-mode formulas make. The support modes use a rigid crane
+without load on the four support springs (k = {g(model.k_sup)} N/m each, ground and outrigger
+in series); the 3-DOF closed form neglects gravity's geometric stiffness (a few 0.1 %).
+
+{md_table(["mode", "closed form", "closed form [Hz]", "model [Hz]", "model / closed - 1"], comp)}
+
+The AD-16 crane as parametrized (Table 1 configuration, 3 t hanging, elastic rope),
+all modes of the free coordinates with the coordinate of the largest kinetic share:
+
+{md_table(["#", "f [Hz]", "dominant coordinate", "its kinetic share"], spec)}
+"""
+    return Section("modes", "Natural frequencies", md, numbers, time.perf_counter() - t0)

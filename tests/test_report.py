@@ -1,0 +1,71 @@
+"""The validation report generator (crane_report) in --short mode: it runs end to end
+and its key numbers hold (Table 1 case 1, energy balance, natural frequencies)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    subprocess.run([sys.executable, "-m", "crane_report", "--short", "--out", str(out)],
+                   cwd=ROOT, check=True, capture_output=True, text=True,
+                   env={**__import__("os").environ, "PYTHONPATH": str(ROOT / "fmu_src")})
+    return out, json.loads((out / "validation.json").read_text())
+
+
+def test_writes_report_figures_and_parameter_table(report):
+    out, numbers = report
+    text = (out / "validation.md").read_text()
+    for title in ("Table 1", "Energy balance", "Convergence", "Natural frequencies",
+                  "dynamic factor", "tipping", "rigid rope"):
+        assert title.lower() in text.lower()
+    for fig in ("table1_q0", "table1_q1", "table1_q14", "energy_balance", "dynamic_factor",
+                "tipping_rear", "rope_rigid_vs_elastic"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 1000
+        assert f"figures/{fig}.png" in text
+    params = (out / "parameters.md").read_text()
+    assert "`boom.EI_vertical`" in params and "calibrated" in params
+    assert numbers["meta"]["short"] is True
+
+
+def test_table1_case1_maxima_within_10_percent_of_paper(report):
+    _, n = report
+    errors = n["table1"]["case1_max_rel_error"]
+    assert set(errors) == {"q[7]", "q[8]", "q[14]"}
+    for name, e in errors.items():
+        assert abs(e) < 0.10, (name, e)
+
+
+def test_energy_balance_closes(report):
+    _, n = report
+    e = n["energy"]
+    assert e["max_abs_input_J"] > 1e4            # the drives did real work
+    assert e["residual_over_input"] < 1e-6, e
+
+
+def test_frequencies_match_closed_forms(report):
+    _, n = report
+    cf = n["modes"]["closed_form"]
+    pend = [v for k, v in cf.items() if "pendulum" in k]
+    boom = [v for k, v in cf.items() if "boom bending" in k]
+    assert len(pend) == 2 and len(boom) == 2
+    for v in pend:
+        assert abs(v["rel"]) < 0.01, v
+    for v in boom:
+        assert abs(v["rel"]) < 0.02, v
+
+
+def test_slack_rope_factor_rises_with_speed_and_class_is_derived(report):
+    _, n = report
+    d = n["dynamic_factor"]
+    assert all(b > a for a, b in zip(d["phi"], d["phi"][1:]))
+    assert all(p > 1.0 for p in d["phi"])
+    assert d["hoisting_class"] in ("HC1", "HC2", "HC3", "HC4")
+    # the winch is at speed when the rope tightens
+    for v, w in zip(d["speeds"], d["winch_speed_at_tightening"]):
+        assert abs(w / v - 1) < 0.02
