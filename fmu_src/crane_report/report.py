@@ -83,4 +83,22 @@ Contents: {', '.join(f'[{s.title}](#{i + 1}-{s.key})' for i, s in enumerate(sect
                        "section_seconds": {s.key: s.seconds for s in sections}}
     (out / "validation.json").write_text(json.dumps(_jsonable(numbers), indent=1))
     (out / "parameters.md").write_text(parameters_markdown())
+    refresh_model_parameters(out / "model.md")
     return numbers
+
+
+BEGIN, END = "<!-- BEGIN PARAMETERS -->", "<!-- END PARAMETERS -->"
+
+
+def refresh_model_parameters(path: Path) -> bool:
+    """Replace the parameter table between the markers of model.md (if the file exists)."""
+    if not path.exists():
+        return False
+    text = path.read_text()
+    if BEGIN not in text or END not in text:
+        return False
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    table = "#" + parameters_markdown().split("\n", 4)[-1].replace("\n## ", "\n### ")
+    path.write_text(f"{head}{BEGIN}\n{table}\n{END}{tail}")
+    return True
