@@ -51,7 +51,7 @@ def section_convergence(ctx: Context) -> Section:
     t0 = time.perf_counter()
     from .table1 import durations
     d3 = durations(ctx)["table1"]
-    forced = () if ctx.short else (0.0002, 0.0001)
+    forced = () if ctx.short else (0.0002,)
     cols3, rows3, dev3 = _study(ctx, 3, d3, forced)
     cols1, rows1, dev1 = _study(ctx, 1, d3, (), (0.004, 0.002) if ctx.short else MAX_STEPS)
     numbers = {"case3": {c[0]: {"sub_step": c[1], "peaks": c[2]} for c in cols3}, "case3_dev": dev3,

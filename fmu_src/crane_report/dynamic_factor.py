@@ -64,7 +64,7 @@ def slack_lift(v_h: float, accel: float, tau: float, tail: float = 3.5, interval
 
 def section_dynamic_factor(ctx: Context) -> Section:
     t0 = time.perf_counter()
-    speeds = (0.25, 0.5) if ctx.short else (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
+    speeds = (0.25, 0.5) if ctx.short else (0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
     base = table1_case(3).parameters
     from truck_crane.parameters import resolve_parameters
     v = resolve_parameters(base)
@@ -72,7 +72,7 @@ def section_dynamic_factor(ctx: Context) -> Section:
     rows, phis, at_speed = [], [], []
     for vh in speeds:
         sc = slack_lift(vh, v["hoist.max_accel"], v["drive.time_constant"],
-                        *((1.5, 0.01) if ctx.short else (3.5, 0.005)))
+                        *((1.5, 0.01) if ctx.short else (2.5, 0.01)))
         r = ctx.run(sc.name, sc)
         tight = np.flatnonzero((r["time"] > HOIST_START) & (r["rope.force"] > 0.0))
         i = int(tight[0])
