@@ -12,6 +12,23 @@ import sys
 import time
 from pathlib import Path
 
+from truck_crane import scenarios
+from truck_crane.api import result_dtype
+from truck_crane.parameters import ParameterError, resolve_parameters
+
+from . import sweep as sweep_module
+from .api_stream import stream_scenario
+from .fmu_run import build_fmus, ensure_fmu, run_scenario_fmu
+from .plots import plot_result
+from .results_csv import CsvWriter, read_csv
+from .scenario_files import ScenarioFileError, load_scenario
+from .summary import summarize
+from .sweep import SweepError
+
+# (imports stay at module level: loading a pythonfmu FMU in this process swaps the
+# truck_crane modules in sys.modules for the FMU's bundled copies, so a late import
+# could pick up a copy whose folder is already deleted)
+
 __all__ = ["main", "build_parser"]
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
@@ -65,8 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
                              description="For every case of the grid: static support loads, tipping load, "
                                          "rated load and the minimum support load during a slack-rope lift "
                                          "through the FMU; on dask.distributed.")
-    from .sweep import add_arguments
-    add_arguments(sweep)
+    sweep_module.add_arguments(sweep)
     _add_fmu_option(sweep)
 
     plot = verbs.add_parser("plot", help="PNG plots of a result CSV",
@@ -95,18 +111,13 @@ def _resolve_scenario_path(text: str) -> Path:
 
 def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True):
     """Simulate ``scenario`` writing ``out_dir/result.csv`` row by row; returns (result, csv path)."""
-    from truck_crane.api import result_dtype
 
-    from .api_stream import stream_scenario
-    from .fmu_run import ensure_fmu, run_scenario_fmu
-    from .results_csv import CsvWriter
 
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = out_dir / "result.csv"
     names = list(result_dtype().names)
     n = int(round(scenario.duration / scenario.output_interval))
     if engine == "fmu":
-        from truck_crane.parameters import resolve_parameters
         resolve_parameters(scenario.parameters)           # one-line ParameterError before the build
         fmu = ensure_fmu(fmu, log=lambda m: print(m, file=sys.stderr))
     with CsvWriter(csv_path, names) as writer:
@@ -129,10 +140,7 @@ class _Interrupted(Exception):
 
 
 def cmd_demo(args) -> int:
-    from truck_crane import scenarios
 
-    from .plots import plot_result
-    from .summary import summarize
 
     t0 = time.perf_counter()
     out = Path(args.out)
@@ -148,9 +156,6 @@ def cmd_demo(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .plots import plot_result
-    from .scenario_files import load_scenario
-    from .summary import summarize
 
     scenario = load_scenario(_resolve_scenario_path(args.scenario))
     out = Path(args.out)
@@ -166,8 +171,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .plots import plot_result
-    from .results_csv import read_csv
 
     path = Path(args.csv)
     if not path.exists():
@@ -182,15 +185,13 @@ def cmd_plot(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from .fmu_run import build_fmus
 
     return build_fmus(args.dest, args.only)
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import main_sweep
 
-    return main_sweep(args)
+    return sweep_module.main_sweep(args)
 
 
 VERBS = {"demo": cmd_demo, "run": cmd_run, "plot": cmd_plot, "build": cmd_build, "sweep": cmd_sweep}
@@ -204,10 +205,7 @@ def main(argv=None) -> int:
         return main_ssp(argv[1:])
     args = build_parser().parse_args(argv)
 
-    from truck_crane.parameters import ParameterError
 
-    from .scenario_files import ScenarioFileError
-    from .sweep import SweepError
     try:
         return VERBS[args.verb](args)
     except (ScenarioFileError, ParameterError, SweepError, UsageError, FileNotFoundError) as exc:

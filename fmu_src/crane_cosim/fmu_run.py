@@ -13,9 +13,11 @@ released with ``fmi2FreeInstance`` only.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import math
 import runpy
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +34,27 @@ BUILD_SCRIPT = ROOT / "build_fmu.py"
 SOURCE_DIRS = (ROOT / "fmu_src" / "truck_crane", ROOT / "fmu_src" / "crane_fmi")
 SOURCE_SUFFIXES = {".py", ".toml", ".c", ".h", ".json"}
 OUT_NAMES = [s.name for s in OUTPUTS]
+
+
+PROJECT_PACKAGES = ("truck_crane", "crane_fmi", "crane_parts")
+
+
+@contextlib.contextmanager
+def project_modules_kept():
+    """Undo what loading or building a pythonfmu FMU does to ``sys.modules``.
+
+    The slave module replaces this process's truck_crane / crane_fmi modules by the
+    FMU's bundled copies (in a temporary folder that is deleted later); afterwards
+    the host's own modules are put back, so later imports still work.  The slave
+    keeps its references to its copies.
+    """
+    saved = {k: m for k, m in sys.modules.items() if k.split(".")[0] in PROJECT_PACKAGES}
+    try:
+        yield
+    finally:
+        for k in [k for k in sys.modules if k.split(".")[0] in PROJECT_PACKAGES]:
+            del sys.modules[k]
+        sys.modules.update(saved)
 
 
 def default_fmu_path() -> Path:
@@ -61,7 +84,8 @@ def build_fmus(dest=None, only=("TruckCrane",)) -> int:
     if not BUILD_SCRIPT.exists():
         raise FileNotFoundError(f"{BUILD_SCRIPT} not found: building FMUs needs the source checkout")
     argv = ["--dest", str(dest or ROOT / "dist")] + (["--only", *only] if only else [])
-    return runpy.run_path(str(BUILD_SCRIPT), run_name="build_fmu")["main"](argv)
+    with project_modules_kept():
+        return runpy.run_path(str(BUILD_SCRIPT), run_name="build_fmu")["main"](argv)
 
 
 def ensure_fmu(path=None, log=print) -> Path:
@@ -126,7 +150,8 @@ class CraneFmu:
         self._dir = extract(self.fmu_path)
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.slave.instantiate()
+        with project_modules_kept():
+            self.slave.instantiate()
         self.runs = 0
         self._fresh = True
         self._real_out = [self.vr[s.name] for s in OUTPUTS if s.type == "Real"]
@@ -138,7 +163,8 @@ class CraneFmu:
     def reset(self):
         """fmi2Reset unless the instance is fresh."""
         if not self._fresh:
-            self.slave.reset()
+            with project_modules_kept():
+                self.slave.reset()
         self._fresh = False
         self.runs += 1
 

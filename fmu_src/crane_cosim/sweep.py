@@ -40,8 +40,13 @@ from pathlib import Path
 
 import numpy as np
 
+from truck_crane import stability
 from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameters
 from truck_crane.scenarios import HOIST_SPEED, HOIST_START
+
+from .fmu_run import CraneFmu, ensure_fmu
+from .plots import plot_sweep
+from .results_csv import CsvWriter
 
 __all__ = ["SweepError", "grid_cases", "evaluate_case", "run_sweep", "table_array", "write_table",
            "main_sweep", "add_arguments"]
@@ -108,7 +113,6 @@ _WORKER_FMUS: dict = {}          # fmu path -> CraneFmu, one per process
 def _worker_fmu(fmu_path):
     fmu = _WORKER_FMUS.get(str(fmu_path))
     if fmu is None:
-        from .fmu_run import CraneFmu
         fmu = _WORKER_FMUS[str(fmu_path)] = CraneFmu(fmu_path, name=f"sweep-{os.getpid()}")
     return fmu
 
@@ -142,8 +146,6 @@ def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=H
 
 def evaluate_case(params: dict, fmu_path, lift_duration=LIFT_DURATION, hoist_speed=HOIST_SPEED) -> dict:
     """Static and dynamic results of one case (runs in a worker)."""
-    from truck_crane import stability
-
     p = dict(params, **{"load.lift_case": 1})
     mode = int(resolve_parameters(p)["support.mode"])
     support = stability.static_support_forces(p)
@@ -216,8 +218,6 @@ def table_array(rows: list[dict]) -> np.ndarray:
 
 
 def write_table(rows, path) -> Path:
-    from .results_csv import CsvWriter
-
     names = list(rows[0])
     with CsvWriter(path, names) as w:
         for r in rows:
@@ -260,9 +260,6 @@ def _cases_from_args(args):
 
 
 def main_sweep(args) -> int:
-    from .fmu_run import ensure_fmu
-    from .plots import plot_sweep
-
     cases, duration, speed = _cases_from_args(args)
     if not duration > 0:
         raise SweepError("--lift-duration must be positive")
