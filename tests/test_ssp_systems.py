@@ -4,7 +4,8 @@ validity, both engines agreeing, load holding, luff tracking, load-moment limite
 The FMUs are built into a temporary folder with build_fmu.py's registry, the
 archives assembled from ssp/ there (figures in docs/ssp.md).
 """
-import importlib.util
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -27,11 +28,11 @@ LIMITER_MARGIN = 0.0      # stability.margin stays above this with the limiter o
 
 @pytest.fixture(scope="session")
 def packages(tmp_path_factory):
-    spec = importlib.util.spec_from_file_location("build_fmu", ROOT / "build_fmu.py")
-    build = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(build)
+    # in a subprocess: building imports the slave modules, whose bundled-package
+    # cleanup would drop this process's truck_crane modules
     fmus = tmp_path_factory.mktemp("fmus")
-    assert build.main(["--dest", str(fmus)]) == 0
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(fmus)], check=True,
+                   capture_output=True)
     dest = tmp_path_factory.mktemp("ssp")
     return {path.stem: path for path in ssp_packages.build_all(fmus, dest)}
 
