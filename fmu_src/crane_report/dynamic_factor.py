@@ -55,7 +55,9 @@ def characteristic_displacement(params: dict, mass: float) -> dict:
 def slack_lift(v_h: float, accel: float, tau: float, tail: float = 3.5, interval: float = 0.005) -> Scenario:
     """Lift case 3 at winch speed v_h with slack enough that the winch is at speed first."""
     slack = 0.02 + v_h * v_h / (2 * accel) + v_h * (0.5 + 5 * tau)
-    duration = round(HOIST_START + slack / v_h + tail, 1)
+    # tail: the winch must also take up the structure's deflection under the load
+    # (about 0.2 m at 3 t, validation section) before the load leaves the ground
+    duration = round(HOIST_START + slack / v_h + 0.25 / v_h + tail, 1)
     params = dict(table1_case(3).parameters, **{"hoist.initial_slack": slack})
     return Scenario(f"slack_lift_{v_h:g}", params,
                     {"hoist.speed_cmd": Profile.pulse(HOIST_START, duration, v_h)},
@@ -77,6 +79,8 @@ def section_dynamic_factor(ctx: Context) -> Section:
         tight = np.flatnonzero((r["time"] > HOIST_START) & (r["rope.force"] > 0.0))
         i = int(tight[0])
         winch = -np.gradient(r["hoist.rope_unstretched"], r["time"])
+        if r["load.on_ground"][-1]:
+            raise RuntimeError(f"slack lift at {vh} m/s: the load has not left the ground by the end of the run")
         phi = float(r["rope.force"].max() / w)
         phis.append(phi)
         at_speed.append(float(winch[i]))
