@@ -42,13 +42,36 @@ def test_limiter_blocks_only_moment_increasing_motions():
         assert out.valve_command == 0.0  # boom lowering blocked in both cases
 
 
-def test_limiter_releases_with_a_ramp():
+def test_limiter_latches_and_releases_with_a_ramp():
     c = _controller(hoist=1.0)
+    p = c.p
+    trip = p.limiter_threshold_fraction + p.limiter_dynamic_allowance
     state = c.initial_state()
     state, out = c.update(state, 0.0, 0.3, 0.0, 0.0, [1e5, 1e5, 1e5, 0.0])
-    assert out.hoist_speed == 0.0
-    state, out = c.update(state, 0.3, 0.1, 0.0, 0.0, [1e5] * 4)
-    assert not out.limiter_active and out.hoist_speed == pytest.approx(0.5)
+    assert out.hoist_speed == 0.0 and out.limiter_active
+    # just above the trip level but below the release level: stays latched
+    f = trip + 0.5 * p.limiter_release_margin
+    weak = [1e5, 1e5, 1e5, 1e5 * f * 3 / (4 - f)]        # min / mean = f
+    for k in range(100):
+        state, out = c.update(state, 0.3 + 0.1 * k, 0.1, 0.0, 0.0, weak)
+    assert out.limiter_active and out.hoist_speed == 0.0
+    # evenly loaded again: releases once the filtered fraction recovers, then ramps up
+    released = None
+    for k in range(300):
+        state, out = c.update(state, 10.3 + 0.1 * k, 0.1, 0.0, 0.0, [1e5] * 4)
+        if released is None and not out.limiter_active:
+            released = 0.1 * (k + 1)
+    assert released is not None and 0.1 < released < 3 * p.limiter_release_filter_time
+    assert out.hoist_speed == pytest.approx(1.0)
+
+
+def test_limiter_trips_at_threshold_plus_allowance():
+    c = _controller(hoist=1.0)
+    trip = c.p.limiter_threshold_fraction + c.p.limiter_dynamic_allowance
+    for f, active in ((trip * 1.02, False), (trip * 0.98, True)):
+        state, out = c.update(c.initial_state(), 0.0, 0.01, 0.0, 0.0,
+                              [1e5, 1e5, 1e5, 1e5 * f * 3 / (4 - f)])
+        assert out.limiter_active is active
 
 
 def test_slew_command_is_rate_limited():

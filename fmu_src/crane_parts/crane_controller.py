@@ -20,9 +20,16 @@ Slew control
     limited to ``slew.max_acceleration``.
 
 Load-moment limiter
-    With support forces ``S_i``, the limiter is active when
-    ``min S_i < threshold_fraction * sum S_i / 4``.  While active, a factor
-    ``g`` ramps from 1 to 0 over ``ramp_time`` (and back when inactive);
+    With support forces ``S_i`` and ``f = min S_i / (sum S_i / 4)``, the limiter
+    trips when ``f < threshold_fraction + dynamic_allowance``: the allowance covers
+    the dip of the support load while a swinging load and the boom settle after the
+    stop, so that ``f`` itself stays above ``threshold_fraction``.  Once tripped it
+    latches until ``f``, low-pass filtered over ``release_filter_time`` (longer than the
+    load's swing period, so the swing does not count), exceeds the trip level by
+    ``release_margin`` (a moment-reducing motion does that); a stopped motion thus
+    does not restart and pump the sway.
+    While active, a factor ``g`` ramps from 1 to 0 over ``ramp_time`` (and back when
+    inactive);
     the motions that increase the overturning moment -- hoist up, luff down
     (boom lowering, either output) and telescope out -- are multiplied by ``g``.
     Motions that reduce the moment pass unchanged.
@@ -73,11 +80,18 @@ class CraneControllerParameters:
     limiter_enabled: bool = True
     limiter_threshold_fraction: float = 0.1  # 1
     limiter_ramp_time: float = 0.5  # s
+    limiter_dynamic_allowance: float = 0.15  # 1, added to the threshold to trip early
+    limiter_release_margin: float = 0.1  # 1, hysteresis above the trip level
+    limiter_release_filter_time: float = 5.0  # s, low-pass of f for the release decision
 
     def check(self) -> None:
         """Raise ``ValueError`` for inconsistent values."""
         if self.luff_output_mode not in (VALVE_COMMAND, SPEED_COMMAND):
             raise ValueError(f"luff output mode must be 1 (valve) or 2 (speed), got {self.luff_output_mode}")
+        if self.limiter_release_filter_time <= 0.0:
+            raise ValueError("the limiter release filter time must be positive")
+        if self.limiter_dynamic_allowance < 0.0 or self.limiter_release_margin < 0.0:
+            raise ValueError("limiter allowance and release margin must not be negative")
         if self.limiter_ramp_time <= 0.0 or self.luff_max_speed <= 0.0 or self.slew_max_acceleration <= 0.0:
             raise ValueError("ramp time, max speed and max acceleration must be positive")
         if set(self.profiles) != set(PROFILE_NAMES):
@@ -109,7 +123,8 @@ def support_fraction(support_forces: Sequence[float]) -> float:
 
 
 class CraneController:
-    """Discrete-time controller; state ``[luff_integral, limiter_factor, slew_cmd]``.
+    """Discrete-time controller;
+    state ``[luff_integral, limiter_factor, slew_cmd, latched, filtered_fraction]``.
 
     Parameters
     ----------
@@ -122,12 +137,21 @@ class CraneController:
 
     def initial_state(self) -> np.ndarray:
         """Integrator empty, limiter open, slew command at its profile start."""
-        return np.array([0.0, 1.0, self.p.profiles["slew"](-math.inf)])
+        return np.array([0.0, 1.0, self.p.profiles["slew"](-math.inf), 0.0, math.nan])
 
-    def limiter_is_active(self, support_forces: Sequence[float]) -> bool:
-        """True if the limiter is enabled and the smallest support is below threshold."""
-        return bool(self.p.limiter_enabled
-                    and support_fraction(support_forces) < self.p.limiter_threshold_fraction)
+    def limiter_is_active(self, support_forces: Sequence[float], latched: bool = False,
+                          filtered: float = math.nan) -> bool:
+        """True if the limiter is enabled and the support fraction is below the trip level
+        (threshold + dynamic allowance), or, while latched, the filtered fraction is below
+        the release level."""
+        p = self.p
+        trip = p.limiter_threshold_fraction + p.limiter_dynamic_allowance
+        f = support_fraction(support_forces)
+        if not p.limiter_enabled:
+            return False
+        if latched and not math.isnan(filtered):
+            return f < trip or filtered < trip + p.limiter_release_margin
+        return f < trip
 
     def update(self, state: np.ndarray, time: float, step_size: float, luff_angle: float,
                slew_rate: float, support_forces: Sequence[float]):
@@ -137,12 +161,17 @@ class CraneController:
 
         Returns
         -------
-        new_state : ndarray, shape (3,)
+        new_state : ndarray, shape (5,)
         commands : ControllerCommands
         """
         p = self.p
-        integral, factor, slew_cmd = (float(v) for v in state)
-        active = self.limiter_is_active(support_forces)
+        integral, factor, slew_cmd, latched, filtered = (float(v) for v in state)
+        f = support_fraction(support_forces)
+        if math.isnan(filtered):
+            filtered = f
+        else:
+            filtered += (f - filtered) * min(step_size / p.limiter_release_filter_time, 1.0)
+        active = self.limiter_is_active(support_forces, latched > 0.5, filtered)
         rate = step_size / p.limiter_ramp_time
         factor = max(factor - rate, 0.0) if active else min(factor + rate, 1.0)
 
@@ -174,4 +203,4 @@ class CraneController:
         luff_speed = command if p.luff_output_mode == SPEED_COMMAND else 0.0
         commands = ControllerCommands(hoist, luff_speed, slew_cmd, telescope, valve, active,
                                       factor, reference, support_fraction(support_forces))
-        return np.array([integral, factor, slew_cmd]), commands
+        return np.array([integral, factor, slew_cmd, float(active), filtered]), commands

@@ -45,7 +45,10 @@ class CraneController(TableSlave, Fmi2Slave):
             slew_kp=p["slew.kp"], slew_max_acceleration=p["slew.max_acceleration"],
             limiter_enabled=p["limiter.enabled"],
             limiter_threshold_fraction=p["limiter.threshold_fraction"],
-            limiter_ramp_time=p["limiter.ramp_time"]))
+            limiter_ramp_time=p["limiter.ramp_time"],
+            limiter_dynamic_allowance=p["limiter.dynamic_allowance"],
+            limiter_release_margin=p["limiter.release_margin"],
+            limiter_release_filter_time=p["limiter.release_filter_time"]))
         self.i_angle, self.i_rate = self.indices(["luff.angle", "slew.rate"]).tolist()
         self.i_supports = self.indices([f"S{i}.force" for i in range(4)])
         self.i_out = self.indices(_OUTPUTS)

@@ -68,4 +68,13 @@ TABLE = VariableTable([
                    _D.limiter_threshold_fraction, 0.0, 1.0),
     real_parameter("limiter.ramp_time", "s", "Time for blocked commands to ramp to zero (and back).",
                    _D.limiter_ramp_time, 1e-6, 100.0),
+    real_parameter("limiter.dynamic_allowance", "1",
+                   "Added to the threshold to trip early enough for the dynamic dip after the stop.",
+                   _D.limiter_dynamic_allowance, 0.0, 1.0),
+    real_parameter("limiter.release_margin", "1",
+                   "Hysteresis: a tripped limiter releases only this far above its trip level.",
+                   _D.limiter_release_margin, 0.0, 1.0),
+    real_parameter("limiter.release_filter_time", "s",
+                   "Low-pass time constant of the support fraction used to release a tripped limiter.",
+                   _D.limiter_release_filter_time, 1e-3, 1000.0),
 ])
