@@ -7,19 +7,30 @@ from __future__ import annotations
 
 import math
 
-# Velocity scales of the regularized Coulomb laws (tanh): small against drive speeds.
-EPS_ROT = 1e-3     # rad/s
-EPS_LIN = 1e-3     # m/s
+# Velocity scales of the regularized Coulomb laws: small against drive speeds, large
+# enough that the viscous slope F_c / eps near rest stays within the RK4 sub-step's
+# stability (a slope of mu g / EPS_SLIDE = 100 1/s for a load sliding on the ground).
+EPS_ROT = 2e-3     # rad/s
+EPS_LIN = 1e-2     # m/s
+EPS_SLIDE = 5e-2   # m/s, load on the ground
+
+
+DAMPING_RAMP = 1e-3    # m: contact dampers build up over the first millimetre of contact
 
 
 def unilateral_spring(x: float, xdot: float, k: float, c: float) -> tuple[float, float, float]:
-    """Compression spring-damper that can only push: F = max(0, k x + c xdot) for x > 0.
+    """Compression spring-damper that can only push, for x > 0:
+    F = max(0, k x + c min(1, x / DAMPING_RAMP) xdot).
 
+    The damper ramps in over the first millimetre (Hunt-Crossley-like), so the force is
+    continuous when contact begins (no jump c xdot at x = 0): fixed-step integration
+    then stays accurate through impacts and re-contacts.
     Returns (force, stored energy, dissipated power).
     """
     if x <= 0.0:
         return 0.0, 0.0, 0.0
-    f = k * x + c * xdot
+    ce = c if x >= DAMPING_RAMP else c * x / DAMPING_RAMP
+    f = k * x + ce * xdot
     if f < 0.0:
         f = 0.0
     return f, 0.5 * k * x * x, (f - k * x) * xdot

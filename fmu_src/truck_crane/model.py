@@ -235,7 +235,7 @@ class CraneModel:
             fn, e, _ = F.unilateral_spring(self.ground_contact_z - zq, -vz,
                                            v["load.ground_stiffness"], v["load.ground_damping"])
             vx, vy = vel[G_LOAD, 0], vel[G_LOAD, 1]
-            vh = math.sqrt(vx * vx + vy * vy + F.EPS_LIN**2)
+            vh = math.sqrt(vx * vx + vy * vy + F.EPS_SLIDE**2)
             mu = v["load.friction_coefficient"] * fn / vh
             fvec = np.array([-mu * vx, -mu * vy, fn])
             Q += fvec @ J[G_LOAD]
