@@ -47,6 +47,17 @@ def rel_err(a, b, floor):
     return np.max(np.abs(a - b) / np.maximum(np.abs(b), floor))
 
 
+BLOCKS = [slice(0, 18), slice(18, 36), slice(36, 38), slice(38, 39), slice(39, 40)]
+
+
+def rhs_err(a, b):
+    """Largest deviation in each block of x' (rates, accelerations, winch, powers) over
+    the block's magnitude, with floors 0.1 m/s, 0.1 m/s2 and 100 W (the powers are sums
+    of terms of 1e3 W - forces of 1e4-1e5 N at cm/s - that cancel)."""
+    floors = [0.1, 0.1, 0.1, 100.0, 100.0]
+    return max(np.max(np.abs(a[s] - b[s])) / max(np.max(np.abs(b[s])), f) for s, f in zip(BLOCKS, floors))
+
+
 def start_state(model, grounded: bool) -> np.ndarray:
     """A plausible state without solving the statics: drives at their start values,
     supports compressed by a quarter of the weight, the rope 1 cm stretched and, if
@@ -69,12 +80,39 @@ def test_rhs_matches_python(name):
     x0 = start_state(model, grounded=MODES[name].get("load.lift_case", 1) > 1)
     rng = np.random.default_rng(7)
     scale = np.r_[np.full(18, 1e-3), np.full(18, 1e-2), 1e-3, 1e-2, 0.0, 0.0]
-    floor = np.r_[np.full(36, 1e-1), np.full(4, 1.0)]   # rates m/s, accelerations m/s2, powers W
     for k in range(8):
         x = x0 + rng.normal(size=N_X) * scale * (k > 0)
         u = perturbed_inputs(rng) * (k > 1)
         a, b = st.rhs(x, u), model.evaluate(x, u)
-        assert rel_err(a, b, floor) < RTOL_RHS, k
+        assert rhs_err(a, b) < RTOL_RHS, k
+
+
+END_STOPS = [  # (coordinate index in x, parameter of its limit, input, command towards it)
+    (12, "boom.angle_max", "luff.speed_cmd", 0.1), (12, "boom.angle_min", "luff.speed_cmd", -0.1),
+    (15, "boom.length_max", "telescope.speed_cmd", 0.5), (15, "boom.length_min", "telescope.speed_cmd", -0.5),
+    (36, None, "hoist.speed_cmd", 0.25)]
+
+
+@pytest.mark.parametrize("i, limit, name, cmd", END_STOPS)
+def test_rhs_matches_python_near_end_stops(i, limit, name, cmd):
+    """The followers' braking curves and end-stop flags, approached at speed."""
+    model = CraneModel(backend="python")
+    st = NativeStepper(model)
+    x0 = start_state(model, grounded=False)
+    lim = model.par[limit] if limit else 0.5          # ROPE_MIN for the winch (l_u)
+    u = np.zeros(14)
+    u[INPUT_INDEX[name]] = cmd
+    for gap in (0.2, 0.05, 0.01, 2e-3, 5e-4, 0.0, -1e-3):
+        x = x0.copy()
+        towards = np.sign(cmd) if i != 36 else -1.0       # hauling in shortens l_u
+        x[i] = lim - towards * gap
+        if i == 36:
+            x[37] = 0.2                                   # winch speed hauling in
+        else:
+            x[18 + i] = 0.8 * cmd
+        (a, da), (b, db) = st.evaluate(x, u, True), model.evaluate(x, u, diagnostics=True)
+        assert rhs_err(a, b) < RTOL_RHS, gap
+        assert da["at_stop"] == db["at_stop"], gap
 
 
 @pytest.mark.parametrize("name", sorted(MODES))

@@ -420,6 +420,7 @@ class _CraneModel(ctypes.Structure):
         ("luff_friction", ctypes.c_double), ("tele_friction", ctypes.c_double),
         ("hoist_friction", ctypes.c_double), ("rolling_resistance", ctypes.c_double),
         ("weight", ctypes.c_double), ("eps_rot", ctypes.c_double), ("eps_lin", ctypes.c_double),
+        ("eps_slide", ctypes.c_double), ("damping_ramp", ctypes.c_double),
         ("max_step", ctypes.c_double),
         ("hoist_mode", ctypes.c_int), ("falls", ctypes.c_int), ("tyres", ctypes.c_int),
         ("slew_mode", ctypes.c_int), ("luff_mode", ctypes.c_int), ("tele_mode", ctypes.c_int),
@@ -500,6 +501,8 @@ class NativeStepper:
         c.hoist_friction = v["hoist.friction_force"]
         c.rolling_resistance, c.weight = v["travel.rolling_resistance"], model.weight
         c.eps_rot, c.eps_lin = F.EPS_ROT, F.EPS_LIN
+        c.eps_slide = getattr(F, "EPS_SLIDE", F.EPS_LIN)       # optional in forces.py
+        c.damping_ramp = getattr(F, "DAMPING_RAMP", 0.0)       # 0: damper acts at once
         c.max_step = v["solver.max_step"]
         c.hoist_mode, c.falls, c.tyres = model.hoist_mode, model.falls, int(bool(model.tyres))
         c.slew_mode, c.luff_mode = int(v["slew.mode"]), int(v["luff.mode"])

@@ -30,18 +30,23 @@ int crane_diag_size(void) { return (int)sizeof(crane_diag); }
 /* Python's max(a, b) for floats: a unless b > a. */
 static double max_py(double a, double b) { return b > a ? b : a; }
 
+/* Python's min(a, b) for floats: a unless b < a. */
+static double min_py(double a, double b) { return b < a ? b : a; }
+
 /* ---- forces.py ------------------------------------------------------------------ */
 
-/* forces.unilateral_spring: F = max(0, k x + c xdot) for x > 0. */
-static void unilateral_spring(double x, double xdot, double k, double c,
+/* forces.unilateral_spring: F = max(0, k x + c min(1, x / ramp) xdot) for x > 0; the
+ * damper ramps in over the first DAMPING_RAMP of compression (ramp 0: full at once). */
+static void unilateral_spring(double x, double xdot, double k, double c, double ramp,
                               double *f_out, double *stored, double *p_diss)
 {
-    double f;
+    double f, ce;
     if (x <= 0.0) {
         *f_out = 0.0; *stored = 0.0; *p_diss = 0.0;
         return;
     }
-    f = k * x + c * xdot;
+    ce = x >= ramp ? c : c * x / ramp;
+    f = k * x + ce * xdot;
     if (f < 0.0)
         f = 0.0;
     *f_out = f;
@@ -63,13 +68,15 @@ static void rope_stiffness(double l_u, int falls, double ea, double dead, double
     *dk = -(*k) * falls / den;
 }
 
-/* forces.follower: rate-limited speed follower with end stops; *stop = at_end_stop. */
+/* forces.follower: rate-limited speed follower with end stops (braking curve less the
+ * follower's lag); *stop = at_end_stop. */
 static double follower(double v_cmd, double q, double v, double lo, double hi,
                        double a_max, double tau, int *stop)
 {
     double target = v_cmd;
-    double up = sqrt(2.0 * a_max * max_py(hi - q, 0.0));
-    double dn = sqrt(2.0 * a_max * max_py(q - lo, 0.0));
+    /* distance left after the follower's lag (v tau) has been travelled */
+    double up = sqrt(2.0 * a_max * max_py(hi - q - max_py(v, 0.0) * tau, 0.0));
+    double dn = sqrt(2.0 * a_max * max_py(q - lo + min_py(v, 0.0) * tau, 0.0));
     double a;
     if (target > up)
         target = up;
@@ -123,7 +130,7 @@ static void model_rope(const crane_model *m, double q13, double qd13, double l_u
         c = 2.0 * m->rope_zeta * sqrt(k * m->m_hook_load);
         s = q13 + (d - m->lead_ref) / m->falls - l_u;
         sdot = qd13 + dd_dt / m->falls + v_w;
-        unilateral_spring(s, sdot, k, c, f, stored, p_d);
+        unilateral_spring(s, sdot, k, c, m->damping_ramp, f, stored, p_d);
         sp = max_py(s, 0.0);
         *p_in = *f * v_w - 0.5 * dk * pow(sp, 2.0) * v_w;
         return;
@@ -257,7 +264,7 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
     /* supports S0..S3 (unilateral, q0..q3) */
     for (i = 0; i < 4; i++) {
         double fs;
-        unilateral_spring(q[i], qd[i], m->k_sup, m->c_sup, &fs, &e, &pd);
+        unilateral_spring(q[i], qd[i], m->k_sup, m->c_sup, m->damping_ramp, &fs, &e, &pd);
         s_force[i] = fs;
         Q[i] -= fs;
         stored += e;
@@ -289,8 +296,9 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
             const double vx = vel[3 * m->g_load + 0], vy = vel[3 * m->g_load + 1];
             const double *Jl = J + m->g_load * NJ;
             double fn, vh, mu, fvec[3], k_el;
-            unilateral_spring(m->ground_contact_z - zq, -vz, m->ground_k, m->ground_c, &fn, &e, &pd);
-            vh = sqrt(vx * vx + vy * vy + pow(m->eps_lin, 2.0));
+            unilateral_spring(m->ground_contact_z - zq, -vz, m->ground_k, m->ground_c, m->damping_ramp,
+                              &fn, &e, &pd);
+            vh = sqrt(vx * vx + vy * vy + pow(m->eps_slide, 2.0));
             mu = m->ground_mu * fn / vh;
             fvec[0] = -mu * vx;
             fvec[1] = -mu * vy;

@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 4
+#define CRANE_STEP_ABI 5
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -46,6 +46,8 @@ typedef struct crane_model {
     double slew_friction, slew_viscous, luff_friction, tele_friction, hoist_friction;
     double rolling_resistance, weight;
     double eps_rot, eps_lin;   /* forces.EPS_ROT, EPS_LIN */
+    double eps_slide;          /* forces.EPS_SLIDE: load sliding on the ground */
+    double damping_ramp;       /* forces.DAMPING_RAMP: contact dampers ramp in over it */
     /* numerics */
     double max_step;           /* solver.max_step */
     /* modes and indices */
