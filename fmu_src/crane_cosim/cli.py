@@ -13,11 +13,10 @@ import time
 from pathlib import Path
 
 from truck_crane import scenarios
-from truck_crane.api import result_dtype
+from truck_crane.api import result_dtype, run_scenario
 from truck_crane.parameters import ParameterError, resolve_parameters
 
 from . import sweep as sweep_module
-from .api_stream import stream_scenario
 from .fmu_run import build_fmus, ensure_fmu, run_scenario_fmu
 from .plots import plot_result
 from .results_csv import CsvWriter, read_csv
@@ -111,8 +110,6 @@ def _resolve_scenario_path(text: str) -> Path:
 
 def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True):
     """Simulate ``scenario`` writing ``out_dir/result.csv`` row by row; returns (result, csv path)."""
-
-
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = out_dir / "result.csv"
     names = list(result_dtype().names)
@@ -126,7 +123,7 @@ def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True):
             if engine == "fmu":
                 result = run_scenario_fmu(scenario, fmu, on_row=writer.write, progress=bar)
             else:
-                result = stream_scenario(scenario, on_row=writer.write, progress=bar)
+                result = run_scenario(scenario, on_row=writer.write, progress=lambda total: bar)
         except KeyboardInterrupt:
             bar.close()
             raise _Interrupted(csv_path, writer.rows) from None

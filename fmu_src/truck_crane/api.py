@@ -69,8 +69,16 @@ def result_dtype() -> np.dtype:
     return np.dtype([("time", float)] + [(s.name, float) for s in OUTPUTS])
 
 
-def run_scenario(scenario: Scenario, backend: str = "auto", progress=None) -> np.ndarray:
+def run_scenario(scenario: Scenario, backend: str = "auto", progress=None, on_row=None) -> np.ndarray:
     """Simulate ``scenario`` and return the time series of every output.
+
+    Parameters
+    ----------
+    progress : callable, optional
+        ``progress(total=n)`` returning a tqdm-like bar (``update``, ``close``).
+    on_row : callable, optional
+        Called with each row (time, then the outputs) as soon as it is computed, so
+        a caller can write results incrementally.
 
     Returns
     -------
@@ -101,6 +109,8 @@ def run_scenario(scenario: Scenario, backend: str = "auto", progress=None) -> np
 
     apply(0.0)
     view[0, 0], view[0, 1:] = 0.0, sim.outputs()
+    if on_row is not None:
+        on_row(view[0])
     bar = progress(total=n) if progress else None
     for k in range(n):
         t = k * h
@@ -108,6 +118,8 @@ def run_scenario(scenario: Scenario, backend: str = "auto", progress=None) -> np
         sim.step(h)
         sim.t = (k + 1) * h          # exact grid t_k = k h
         view[k + 1, 0], view[k + 1, 1:] = (k + 1) * h, sim.outputs()
+        if on_row is not None:
+            on_row(view[k + 1])
         if bar is not None:
             bar.update(1)
     if bar is not None:
