@@ -23,7 +23,9 @@ AGREEMENT = 1e-6          # relative, fmpy Jacobi vs Ecos
 AGREEMENT_PROFILE = 1e-4  # luff_profile: measured 4.6e-5 on cylinder.velocity (open point, docs/ssp.md)
 HOLD_DRIFT = 5e-5         # rad over 10 s, valve closed (measured 1.8e-5, docs/ssp.md)
 TRACKING_ERROR = 0.01     # rad, max |reference - angle| on the luff profile (docs/ssp.md)
-LIMITER_MARGIN = 0.0      # stability.margin stays above this with the limiter on
+LIMITER_THRESHOLD = 0.05  # limiter.threshold_fraction of the limiter sets (ssp/load_limiter, ssp/tyres)
+LIMITER_STOP = 15.0       # s, the luff-down scenarios' stop time
+SUPPORTS = [f"Crane.S{i}.{what}" for what in ("force", "lifted") for i in range(4)]
 
 
 @pytest.fixture(scope="session")
@@ -73,21 +75,19 @@ def test_hydraulics_initial_force_is_the_crane_static_force():
     assert 1.0 < values["cylinder.retracted_length"] < values["cylinder.retracted_length"] + values["cylinder.stroke"]
 
 
-CASES = [("luff_hydraulics", "hold", ["Crane.q[12]", "Hydraulics.cylinder.force"]),
-         ("luff_hydraulics", "luff_profile", ["Crane.q[12]", "Controller.luff.angle_reference"]),
-         ("load_limiter", "limiter_on", ["Crane.q[12]", "Crane.stability.margin", "Crane.S0.lifted",
-                                         "Crane.S1.lifted"]),
-         ("load_limiter", "limiter_off", ["Crane.q[12]", "Crane.stability.margin", "Crane.S0.lifted",
-                                          "Crane.S1.lifted"]),
-         ("tyres", "tyres", ["Crane.q[12]", "Crane.stability.margin", "Crane.S0.lifted", "Crane.S1.lifted"])]
+CASES = [("luff_hydraulics", "hold", 10.0, ["Crane.q[12]", "Hydraulics.cylinder.force"]),
+         ("luff_hydraulics", "luff_profile", 10.0, ["Crane.q[12]", "Controller.luff.angle_reference"]),
+         ("load_limiter", "limiter_on", LIMITER_STOP, ["Crane.q[12]", "Controller.limiter.active"] + SUPPORTS),
+         ("load_limiter", "limiter_off", LIMITER_STOP, ["Crane.q[12]", "Controller.limiter.active"] + SUPPORTS),
+         ("tyres", "tyres", LIMITER_STOP, ["Crane.q[12]", "Controller.limiter.active"] + SUPPORTS)]
 
 
 @pytest.fixture(scope="session")
 def results(packages):
     out = {}
-    for system, parameter_set, variables in CASES:
+    for system, parameter_set, stop, variables in CASES:
         for engine in ("fmpy", "ecos"):
-            out[system, parameter_set, engine] = _run(packages, system, engine, parameter_set, 10.0, variables)
+            out[system, parameter_set, engine] = _run(packages, system, engine, parameter_set, stop, variables)
     return out
 
 
@@ -115,20 +115,30 @@ def test_luff_follows_the_profile(results):
     assert r["Crane.q[12]"][-1] - r["Crane.q[12]"][0] == pytest.approx(np.radians(5.0), abs=TRACKING_ERROR)
 
 
+def _min_support_fraction(r):
+    """min over time of min(S0..S3) / (sum S / 4), from the crane's support loads."""
+    s = np.array([r[f"Crane.S{i}.force"] for i in range(4)], float)
+    return float((s.min(axis=0) / (s.sum(axis=0) / 4.0)).min())
+
+
 def _lifted(r):
-    return np.any([r[f"Crane.S{i}.lifted"] for i in (0, 1)])
+    return bool(np.any([np.asarray(r[f"Crane.S{i}.lifted"], float) > 0.5 for i in range(4)]))
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the 9 t load sway lifts S1 momentarily after the "
-                   "limiter stops the luff (no hysteresis); open point in docs/ssp.md")
-def test_limiter_on_keeps_the_supports_down(results):
-    r = results["load_limiter", "limiter_on", "fmpy"]
-    assert r["Crane.stability.margin"].min() > LIMITER_MARGIN
+@pytest.mark.parametrize("system,parameter_set", [("load_limiter", "limiter_on"), ("tyres", "tyres")])
+def test_limiter_on_keeps_the_supports_down(results, system, parameter_set):
+    # measured (docs/ssp.md): outriggers min fraction 0.089, boom stopped at 1.217 rad;
+    # tyres 0.109, stopped at 1.219 rad
+    r = results[system, parameter_set, "fmpy"]
+    assert np.asarray(r["Controller.limiter.active"], float).max() > 0.5, "the limiter never tripped"
+    assert _min_support_fraction(r) > LIMITER_THRESHOLD
     assert not _lifted(r)
+    assert r["Crane.q[12]"][-1] > 1.2   # stopped well above the profile's 1.08 rad
 
 
-@pytest.mark.xfail(strict=True, reason="measured: within 10 s the boom reaches 1.06 rad, min margin 0.039, "
-                   "no lift-off yet; scenario to be lengthened/retuned (docs/ssp.md)")
 def test_limiter_off_lets_a_support_lift_off(results):
+    # measured: the front supports lift off around t = 12.8-13.7 s, the crane settles back
     r = results["load_limiter", "limiter_off", "fmpy"]
-    assert _lifted(r) or r["Crane.stability.margin"].min() <= 0.0
+    assert _lifted(r)
+    assert _min_support_fraction(r) == pytest.approx(0.0, abs=1e-9)
+    assert r["Crane.q[12]"][-1] == pytest.approx(1.08, abs=1e-3)
