@@ -168,7 +168,9 @@ class CraneController:
         integral, factor, slew_cmd, latched, filtered = (float(v) for v in state)
         f = support_fraction(support_forces)
         if math.isnan(filtered):
-            filtered = f
+            # seeded by the first real step: the zero-length update at start-up sees the
+            # inputs before the crane's outputs have arrived
+            filtered = f if step_size > 0.0 else math.nan
         else:
             filtered += (f - filtered) * min(step_size / p.limiter_release_filter_time, 1.0)
         active = self.limiter_is_active(support_forces, latched > 0.5, filtered)
