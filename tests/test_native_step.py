@@ -168,12 +168,11 @@ def test_singular_mass_matrix_gives_nan_not_a_crash():
     assert np.all(np.isnan(st.step(x, u, 0.01)))
 
 
-# The simulator bounds its RK4 sub-step by the stiffest damped mode (sub_step). Without
-# that bound case 3 (slack rope, load resting on the ground) at solver.max_step = 2 ms
-# is ill-conditioned in the model itself: the regularized load-ground friction acts as
-# a viscous law c = mu m g / EPS_LIN with c dt / m = 9.8, outside RK4's stability
-# interval (2.8); the grounded load's creep chatters and a 1e-15 perturbation of x0
-# grows to ~2 % in qd10 within 5 s in Python alone, so no comparison to 1e-9 holds.
+# The comparison needs a well-conditioned model: the native step takes the simulator's
+# stability-bounded sub_step. (With the former load-ground friction scale of 1e-3 m/s
+# at 2 ms sub-steps, c dt / m = 9.8 lay outside RK4's stability interval of 2.8: the
+# grounded load's creep chattered and a 1e-15 perturbation of x0 grew to ~2 % in qd10
+# within 5 s in Python alone, so no two implementations could agree to 1e-9 there.)
 TABLE1 = [(1, {}), (2, {}), (3, {})]
 
 
