@@ -108,7 +108,7 @@ def main(argv=None) -> None:
     for name, f in rows:
         reps = max(10, args.repeat // 10) if name == "python" else args.repeat
         print(f"  {name:<14s} {per_call_us(f, reps):10.1f}")
-    hooked = getattr(sims["native"], "_native", None) is not None
+    hooked = any(getattr(sims["native"], a, None) is not None for a in ("_native", "_stepper"))
     native_step = (lambda p: CraneSimulator(p, backend="native")) if hooked else _HookedSimulator
     print(f"real-time factor, Table 1 case {args.case}, {args.duration:g} s simulated "
           "(simulated time / wall time)")
