@@ -38,6 +38,9 @@ class CraneSimulator:
 
     def __init__(self, parameters: dict | None = None, backend: str = "auto"):
         self.model = CraneModel(parameters, backend)
+        # one native call per communication step where the compiled library has it
+        from .native import NativeStepper
+        self._stepper = NativeStepper.for_model(self.model)
         self.inputs = np.zeros(len(INPUTS))
         self.t = 0.0
         self.x = None
@@ -78,12 +81,15 @@ class CraneSimulator:
         n = max(1, math.ceil(h / self.sub_step - 1e-9))
         dt = h / n
         x, u, f = self.x, self.inputs.copy(), self.model.evaluate
-        for _ in range(n):
-            k1 = f(x, u)
-            k2 = f(x + 0.5 * dt * k1, u)
-            k3 = f(x + 0.5 * dt * k2, u)
-            k4 = f(x + dt * k3, u)
-            x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if self._stepper is not None:
+            x = self._stepper.step(x, u, h, self.sub_step)
+        else:
+            for _ in range(n):
+                k1 = f(x, u)
+                k2 = f(x + 0.5 * dt * k1, u)
+                k3 = f(x + 0.5 * dt * k2, u)
+                k4 = f(x + dt * k3, u)
+                x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if not np.all(np.isfinite(x)):
             raise SimulationError(f"the solution became non-finite in [{self.t}, {self.t + h}]")
         lift = -x[:4].min()
@@ -113,7 +119,7 @@ class CraneSimulator:
 
     def _compute_outputs(self) -> np.ndarray:
         m, x = self.model, self.x
-        _, d = m.evaluate(x, self.inputs, diagnostics=True)
+        _, d = (self._stepper or m).evaluate(x, self.inputs, diagnostics=True)
         q, qd = x[:N_Q], x[N_Q:2 * N_Q]
         v = m.par
         o = np.empty(len(OUTPUTS))
