@@ -140,7 +140,9 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
                 if interrupt.raised:
                     raise KeyboardInterrupt
                 time = time_at(k)
-                writer.write(time_at(k + 1), simulation.step(time, time_at(k + 1) - time))
+                # the grid time t_k and the constant step h (as Ecos steps): both engines
+                # then hand every FMU the same step sizes, bit for bit
+                writer.write(time_at(k + 1), simulation.step(time, step_size))
                 bar.update()
     except KeyboardInterrupt:
         writer.close()
