@@ -382,11 +382,23 @@ def test_nan_input_refuses_the_step_and_keeps_the_state(md, unzipped, reference)
     assert_outputs_equal(rows, reference[11:21])
 
 
-def test_the_fmu_runs_its_bundled_packages(md, unzipped):
-    inst = Instance(md, unzipped, "bundled")
-    inst.free()
-    resources = str(Path(unzipped) / "resources" / "truck_crane")
-    assert any(f"truck_crane from {resources}" in m for _, m in inst.messages), inst.messages
+def test_the_fmu_runs_its_bundled_packages(fmu, tmp_path):
+    """In a fresh interpreter that cannot see the source tree, the FMU runs on the
+    truck_crane it carries in its resources."""
+    code = (
+        "import sys, fmpy\n"
+        "sys.path = [p for p in sys.path if 'fmu_src' not in p]\n"
+        "msgs = []\n"
+        "fmpy.simulate_fmu(sys.argv[1], stop_time=0.02, output_interval=0.01, debug_logging=True,\n"
+        "                  logger=lambda *a: msgs.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))\n"
+        "print([m for m in msgs if 'truck_crane from' in m])\n")
+    import subprocess
+    import sys
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True,
+                         cwd=tmp_path, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "truck_crane from" in out.stdout and "fmu_src" not in out.stdout, out.stdout
 
 
 def test_force_hoist_mode_starts_from_the_static_rope_force(md, unzipped):
