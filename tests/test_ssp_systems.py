@@ -20,11 +20,7 @@ from crane_cosim.ssp import open_package, plan_system, run_ssp
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMAS = Path(fmpy.__file__).parent / "ssp" / "schema"
 AGREEMENT = 1e-6          # relative, fmpy Jacobi vs Ecos
-# luff_profile: the stiff valve-cylinder loop at 2 ms amplifies round-off: shifting the
-# communication times by 1e-13 s changes cylinder.velocity by 3.6e-5 and the force by
-# 2.7e-5 (relative, measured); the engines accumulate time differently and differ by
-# up to 4e-4 in velocity, 4e-8 in the luff angle.
-AGREEMENT_PROFILE = 1e-3
+AGREEMENT_PROFILE = AGREEMENT   # luff_profile at 1 ms (at 2 ms it amplified round-off: docs/ssp.md)
 HOLD_DRIFT = 5e-5         # rad over 10 s, valve closed (measured 1.8e-5, docs/ssp.md)
 TRACKING_ERROR = 0.01     # rad, max |reference - angle| on the luff profile (docs/ssp.md)
 LIMITER_THRESHOLD = 0.05  # limiter.threshold_fraction of the limiter sets (ssp/load_limiter, ssp/tyres)
