@@ -39,10 +39,12 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
 from truck_crane import stability
 from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameters
 from truck_crane.scenarios import HOIST_SPEED, HOIST_START
+from truck_crane.statics import EquilibriumError
 
 from .fmu_run import CraneFmu, ensure_fmu
 from .plots import plot_sweep
@@ -58,7 +60,7 @@ AXES = {  # CLI option -> (parameter, unit conversion to SI)
     "load_mass": ("load.mass", 1.0),
     "ground_stiffness": ("ground.stiffness", 1.0),
 }
-RESULT_COLUMNS = ("radius", "S0.static", "S1.static", "S2.static", "S3.static", "tipping_load",
+RESULT_COLUMNS = ("radius", "statically_stable", "S0.static", "S1.static", "S2.static", "S3.static", "tipping_load",
                   "rated_load", "min_dynamic_support", "dynamic_lift_off")
 LIFT_DURATION = 3.0
 STEP = 0.01
@@ -145,13 +147,26 @@ def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=H
 
 
 def evaluate_case(params: dict, fmu_path, lift_duration=LIFT_DURATION, hoist_speed=HOIST_SPEED) -> dict:
-    """Static and dynamic results of one case (runs in a worker)."""
+    """Static and dynamic results of one case (runs in a worker).
+
+    A case whose hanging load the crane cannot hold statically (it tips) is a result,
+    not an error: its static loads are NaN and ``statically_stable`` is 0; a lift that
+    tips over during the dynamic check counts as lift-off with zero support load.
+    """
     p = dict(params, **{"load.lift_case": 1})
     mode = int(resolve_parameters(p)["support.mode"])
-    support = stability.static_support_forces(p)
     tipping = stability.tipping_load(p)
-    smin, lifted = dynamic_min_support(_worker_fmu(fmu_path), params, lift_duration, hoist_speed)
-    row = {"radius": stability.working_radius(p)}
+    try:
+        support = stability.static_support_forces(p)
+        radius = stability.working_radius(p)
+        stable = True
+    except EquilibriumError:
+        support, radius, stable = np.full(4, math.nan), math.nan, False
+    try:
+        smin, lifted = dynamic_min_support(_worker_fmu(fmu_path), params, lift_duration, hoist_speed)
+    except FMICallException:              # the FMU stopped the lift: the crane tipped over
+        smin, lifted = 0.0, True
+    row = {"radius": radius, "statically_stable": float(stable)}
     row.update({f"S{i}.static": float(support[i]) for i in range(4)})
     row.update(tipping_load=tipping, rated_load=stability.RATED_FRACTION[mode] * tipping,
                min_dynamic_support=smin, dynamic_lift_off=float(lifted))
