@@ -113,7 +113,7 @@ def _check_consistency(v: dict) -> None:
                              reason="only 1 (hanging) with hoist.mode = 0 (rigid rope); "
                                     "cases 2 and 3 need hoist.mode 1 or 2")
     if v["load.lift_case"] == 2:
-        w = (v["load.mass"] + v["hoist.mode"] * 0) * v["environment.gravity"]
+        w = (v["load.mass"] + v["load.hook_mass"]) * v["environment.gravity"]   # hook weight
         _check_range(v, "load.initial_rope_force", 0.0, w)
 
 
