@@ -13,22 +13,20 @@ real time) of a Table 1 hoisting run (hoist 0.25 m/s from t = 0.5 s) for 10 ms a
 communication steps, each step including the simulator's output vector:
   * python:         CraneSimulator(backend="python"),
   * python+native:  CraneSimulator(backend="native") with the RK4 loop in Python,
-  * native step:    the RK4 loop in one C call per step (NativeStepper.step) and the
-                    outputs' diagnostics in C (NativeStepper.evaluate) - the
-                    simulator's own if it has the hook, else the hook applied here.
+  * native step:    CraneSimulator as shipped: the RK4 loop in one C call per step
+                    (NativeStepper.step), the outputs' diagnostics in C.
 No assertions: figures depend on the machine.
 """
 from __future__ import annotations
 
 import argparse
-import math
 import platform
 import time
 
 import numpy as np
 
 from truck_crane.native import NativeStepper, library_path
-from truck_crane.simulator import _TIPPED, SIDES, CraneSimulator, SimulationError
+from truck_crane.simulator import CraneSimulator
 from truck_crane.statics import initial_state
 
 
@@ -43,33 +41,11 @@ def per_call_us(f, repeat: int) -> float:
     return best * 1e6
 
 
-class _HookedSimulator(CraneSimulator):
-    """CraneSimulator with the proposed native-step hook applied, used only while
-    simulator.py lacks it: ``step`` as in simulator.py with its RK4 loop replaced by
-    one C call (keep in step with CraneSimulator.step until the hook lands there)."""
-
-    def __init__(self, parameters, backend="native"):
-        super().__init__(parameters, backend)
-        self._native = NativeStepper(self.model)
-        self.model.evaluate = self._native.evaluate     # outputs (diagnostics) in C too
-
-    def step(self, h):
-        if not (h > 0.0 and math.isfinite(h)):
-            raise SimulationError(f"step size {h!r} is not a positive finite number")
-        if not np.all(np.isfinite(self.inputs)):
-            raise SimulationError("an input is not finite")
-        x = self._native.step(self.x, self.inputs, h, getattr(self, "sub_step", None))
-        if not np.all(np.isfinite(x)):
-            raise SimulationError(f"the solution became non-finite in [{self.t}, {self.t + h}]")
-        self.x = x
-        self.t += h
-        self._out = None
-        o = self.outputs()
-        if not self.tipped:
-            lift = -self.x[:4]
-            tip = self.model.par["stability.tip_lift"]
-            self.tipped = any(lift[a] > tip and lift[b] > tip for a, b in SIDES)
-            o[_TIPPED] = float(self.tipped)
+def python_stepping(parameters):
+    """CraneSimulator on the compiled kernels with its RK4 loop in Python."""
+    sim = CraneSimulator(parameters, backend="native")
+    sim._stepper = None
+    return sim
 
 
 def scenario(case: int) -> dict:
@@ -108,14 +84,12 @@ def main(argv=None) -> None:
     for name, f in rows:
         reps = max(10, args.repeat // 10) if name == "python" else args.repeat
         print(f"  {name:<14s} {per_call_us(f, reps):10.1f}")
-    hooked = any(getattr(sims["native"], a, None) is not None for a in ("_native", "_stepper"))
-    native_step = (lambda p: CraneSimulator(p, backend="native")) if hooked else _HookedSimulator
     print(f"real-time factor, Table 1 case {args.case}, {args.duration:g} s simulated "
           "(simulated time / wall time)")
     print(f"  {'path':<14s} {'h = 10 ms':>10s} {'h = 1 ms':>10s}")
     paths = [("python", lambda p: CraneSimulator(p, backend="python")),
-             ("python+native", lambda p: CraneSimulator(p, backend="native")),
-             ("native step", native_step)]
+             ("python+native", python_stepping),
+             ("native step", lambda p: CraneSimulator(p, backend="native"))]
     for name, make in paths:
         dur = min(args.duration, 1.0) if name == "python" else args.duration
         r = [rtf(make, args.case, h, dur) for h in (0.01, 0.001)]
