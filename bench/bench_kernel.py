@@ -23,7 +23,6 @@ import argparse
 import platform
 import time
 
-import numpy as np
 
 from truck_crane.native import NativeStepper, library_path
 from truck_crane.simulator import CraneSimulator
