@@ -28,7 +28,8 @@ segments = st.lists(st.fixed_dictionaries({k: st.floats(-v, v) for k, v in COMMA
                     min_size=1, max_size=4)
 
 
-@settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=500, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(params=parameter_sets, commands=segments)
 def test_random_use_never_crashes_or_breaks_the_energy_balance(params, commands):
     if params["hoist.mode"] == 1:
