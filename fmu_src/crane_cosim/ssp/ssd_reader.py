@@ -14,7 +14,7 @@ from pathlib import Path
 from lxml import etree
 
 from .errors import SSPError
-from .parameter_files import (SSC, SSM, SSV, ParameterBinding, load_xml,
+from .parameter_files import (SSC, SSM, SSV, VALUE_TYPES, ParameterBinding, load_xml,
                               parse_parameter_mapping, parse_parameter_set)
 from .units import LinearTransformation, Unit, UnitConversion
 
@@ -22,7 +22,7 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 STEP_SIZE_ANNOTATION = "org.truck-crane-fmu.cosimulation"
 """Annotation type under ``ssd:DefaultExperiment`` whose element carries ``stepSize``."""
 
-CONNECTOR_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+CONNECTOR_TYPES = VALUE_TYPES          # ssc types a connector or a parameter can carry
 
 
 @dataclass
