@@ -50,7 +50,7 @@ library and compiler :func:`load_native` raises ``OSError`` and
 ``_native/.obj`` (hidden: the FMU builder does not bundle them), so changing
 ``crane_step.c`` does not recompile the large generated kernel.
 
-Numerics: ``-O2`` without ``-ffast-math`` (IEEE semantics, no reassociation, no FMA
+Numerics: ``-O3`` without ``-ffast-math`` (IEEE semantics, no reassociation, no FMA
 contraction: ``-ffp-contract=off``), so the kernels agree with Python to rounding.
 """
 from __future__ import annotations
@@ -79,7 +79,7 @@ __all__ = ["build_native", "load_native", "library_path", "NativeStepper", "Nati
 PACKAGE_DIR = Path(__file__).resolve().parent
 SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c")
 HEADERS = (PACKAGE_DIR / "native_src" / "crane_step.h",)
-CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-fast-math")
+CFLAGS = ("-O3", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-fast-math")
 LIBS = ("-lm",)
 KERNEL_NAMES = ("generators", "potential", "dissipation", "cylinder", "chassis", "point_masses")
 

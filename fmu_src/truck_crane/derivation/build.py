@@ -10,7 +10,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from . import energies
+from . import energies, framewise
 from .codegen import Kernel, emit_c, emit_python
 from .kinematics import P_NAMES, cylinder_length, p, q, qd
 
@@ -23,14 +23,15 @@ def flat(m: sp.Matrix) -> list:
 
 
 def build_kernels() -> list[Kernel]:
-    gt = energies.generator_terms()
+    frame, gt = framewise.generator_program()
     n = len(gt)
     r = [e for _, ri, _, _ in gt for e in ri]
     J = [e for _, _, Ji, _ in gt for e in flat(Ji)]
     gam = [e for _, _, _, gi in gt for e in gi]
     kin = Kernel("generators", [("q", q), ("qd", qd), ("p", p)],
                  [("r", (n, 3), r), ("J", (n, 3, 18), J), ("gam", (n, 3), gam)],
-                 doc="Generator positions r (n,3), Jacobians J (n,3,18), gamma = dJ/dt qd (n,3).")
+                 doc="Generator positions r (n,3), Jacobians J (n,3,18), gamma = dJ/dt qd (n,3).",
+                 intermediates=frame)
     V = energies.potential_energy()
     pot = Kernel("potential", [("q", q), ("p", p)],
                  [("V", (1,), [V]), ("dV", (18,), [sp.diff(V, x) for x in q])],

@@ -22,6 +22,8 @@ class Kernel:
     inputs: list[tuple[str, sp.Matrix]]            # (vector name, its symbols)
     outputs: list[tuple[str, tuple, list]]         # (name, shape, flat list of exprs)
     doc: str = ""
+    #: (symbol, expression) assignments evaluated first; outputs may use the symbols
+    intermediates: list = field(default_factory=list)
     _program: tuple | None = field(default=None, repr=False)
 
     def program(self):
@@ -33,7 +35,13 @@ class Kernel:
                     if e != 0:
                         flat.append(e)
                         where.append((oi, k))
+            pre = []
+            if self.intermediates:
+                names, exprs = zip(*self.intermediates)
+                subs0, reduced0 = sp.cse(list(exprs), symbols=sp.numbered_symbols("s"), optimizations=None)
+                pre = list(subs0) + list(zip(names, reduced0))
             subs, reduced = sp.cse(flat, symbols=sp.numbered_symbols("t"), optimizations=None)
+            subs = pre + list(subs)
             per_output = [[] for _ in self.outputs]
             for (oi, k), e in zip(where, reduced):
                 per_output[oi].append((k, e))

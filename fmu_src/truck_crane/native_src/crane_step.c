@@ -206,56 +206,82 @@ static double dot(int n, const double *a, const double *b)
     return s;
 }
 
+/* M = M_chassis + sum_ab W_ab J_a^T J_b and h = sum_ab W_ab J_a^T gamma_b.
+ * Point generators (a row of W with only its diagonal) add m J_a^T J_a directly; the
+ * rigid upper structure (its generators couple through W) goes through W J. Rows are
+ * updated whole (length NQ, vectorizable); each entry sums in the same order whatever
+ * the vector width, so the result does not depend on the instruction set. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+static void assemble_mass(const double *W, const double *M_chassis, const double *J,
+                          const double *gam, double *M, double *h)
+{
+    double WJ[3 * NQ];
+    int a, b, c, i, j;
+    memcpy(M, M_chassis, NQ * NQ * sizeof(double));
+    memset(h, 0, NQ * sizeof(double));
+    for (a = 0; a < NG; a++) {
+        const double *Ja = J + a * NJ;
+        int coupled = 0;
+        for (b = 0; b < NG; b++)
+            coupled |= b != a && W[a * NG + b] != 0.0;
+        if (coupled) {
+            memset(WJ, 0, sizeof WJ);
+            for (b = 0; b < NG; b++) {
+                const double w = W[a * NG + b];
+                if (w != 0.0)
+                    for (j = 0; j < NJ; j++)
+                        WJ[j] += w * J[b * NJ + j];
+            }
+        } else {
+            const double w = W[a * NG + a];
+            if (w == 0.0)
+                continue;
+            for (j = 0; j < NJ; j++)
+                WJ[j] = w * Ja[j];
+        }
+        for (c = 0; c < 3; c++) {
+            const double *Jk = Ja + c * NQ, *Wk = WJ + c * NQ;
+            for (i = 0; i < NQ; i++) {
+                const double jki = Jk[i];
+                double *Mi = M + i * NQ;
+                if (jki == 0.0)
+                    continue;
+                for (j = 0; j < NQ; j++)
+                    Mi[j] += jki * Wk[j];
+            }
+            for (j = 0; j < NQ; j++)
+                h[j] += Wk[j] * gam[3 * a + c];
+        }
+    }
+}
+
 /* CraneModel.evaluate: x' and, if d is not NULL, the diagnostics dict. */
 int crane_evaluate(const crane_model *m, const double *x, const double *u, double *xdot,
                    crane_diag *d)
 {
     const double *q = x, *qd = x + NQ;
     const double l_u = x[CRANE_I_LU], v_w = x[CRANE_I_VW];
-    double r[NG * 3], J[NG * NJ], gam[NG * 3], WJ[NG * NJ];
+    double r[NG * 3], J[NG * NJ], gam[NG * 3];
     double M[NQ * NQ], h[NQ], V, dV[NQ], Phi, dPhi[NQ], lc, dlc, ddlc, vel[NG * 3];
     double Q[NQ], fr[NQ], drive_in[NQ], qdd[NQ], a_kin[NQ], f[NQ];
     double Mff[NQ * NQ], rhs[NQ], lam[NQ];
     int singular = 0;
     double p_diss, p_in = 0.0, stored = 0.0, a_w;
     double f_rope, e, pd, pi, s_force[4];
-    int i, j, k, a, b, on_ground = 0, at_stop = 0, stop;
+    int i, j, k, on_ground = 0, at_stop = 0, stop;
     const int nk = m->n_kin, nf = m->n_free;
     const int *kin = m->kin, *fre = m->free_;
 
     /* generators, mass matrix M = M_chassis + J^T W J, h = J^T W gamma */
     crane_generators(q, qd, m->p, r, J, gam);
-    for (a = 0; a < NG; a++) {
-        double *row = WJ + a * NJ;
-        memset(row, 0, NJ * sizeof(double));
-        for (b = 0; b < NG; b++) {
-            const double w = m->W[a * NG + b];
-            const double *Jb = J + b * NJ;
-            if (w == 0.0)
-                continue;
-            for (j = 0; j < NJ; j++)
-                row[j] += w * Jb[j];
-        }
-    }
-    memcpy(M, m->M_chassis, sizeof M);
-    for (i = 0; i < NQ; i++)
-        h[i] = 0.0;
-    for (k = 0; k < 3 * NG; k++) {             /* rows of Jf = J.reshape(3 NGEN, NQ) */
-        const double *Jk = J + k * NQ, *Wk = WJ + k * NQ;
-        for (i = 0; i < NQ; i++) {
-            const double jki = Jk[i];
-            if (jki == 0.0)
-                continue;
-            for (j = 0; j < NQ; j++)
-                M[i * NQ + j] += jki * Wk[j];
-        }
-        for (j = 0; j < NQ; j++)
-            h[j] += Wk[j] * gam[k];
-    }
+    assemble_mass(m->W, m->M_chassis, J, gam, M, h);
     crane_potential(q, m->p, &V, dV);
     crane_dissipation(q, qd, m->p, &Phi, dPhi);
     crane_cylinder(q, m->p, &lc, &dlc, &ddlc);
-    for (k = 0; k < 3 * NG; k++)
+    /* generator velocities: the load's always (contact), all only for diagnostics */
+    for (k = (d != NULL ? 0 : 3 * m->g_load); k < (d != NULL ? 3 * NG : 3 * m->g_load + 3); k++)
         vel[k] = dot(NQ, J + k * NQ, qd);
     for (i = 0; i < NQ; i++)
         Q[i] = -dV[i] - dPhi[i];
