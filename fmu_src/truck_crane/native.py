@@ -35,6 +35,14 @@ forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
                                 finiteness check (the input check and the outputs
                                 stay in Python)
 
+    crane_outputs.c             Python
+    ------------------------    ----------------------------------------------------
+    crane_outputs()             CraneSimulator._compute_outputs (signals.OUTPUTS)
+    crane_advance()             CraneSimulator.step on the native path: input check,
+                                crane_step, finiteness and max-lift checks, tipping
+                                latch, outputs at the new state (the messages of
+                                SimulationError stay in Python)
+
     struct crane_model          NativeStepper._constants (filled from CraneModel
                                 attributes: p, W, M_chassis, k_sup, c_sup, drives,
                                 limits, accel, ... and the parameters it reads)
@@ -77,7 +85,8 @@ log = logging.getLogger(__name__)
 __all__ = ["build_native", "load_native", "library_path", "NativeStepper", "NativeStepError"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c")
+SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c",
+           PACKAGE_DIR / "native_src" / "crane_outputs.c")
 HEADERS = (PACKAGE_DIR / "native_src" / "crane_step.h",)
 CFLAGS = ("-O3", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-fast-math")
 LIBS = ("-lm",)
@@ -394,7 +403,11 @@ def _check_layout(layout) -> None:
 
 
 # ---- the whole communication step in C ----------------------------------------------
-_NQ, _NX, _NU = 18, 40, 14
+_NQ, _NX, _NU, _NOUT = 18, 40, 14, 73
+_ABI = 6                    # CRANE_STEP_ABI of native_src/crane_step.h
+#: crane_advance result codes (crane_step.h): < 0 failed step, >= 0 success flags
+ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT = -1, -2, -3
+ADVANCE_TIPPED, ADVANCE_OUTPUTS_NAN = 1, 2
 _D18 = ctypes.c_double * _NQ
 _I18 = ctypes.c_int * _NQ
 
@@ -422,6 +435,8 @@ class _CraneModel(ctypes.Structure):
         ("weight", ctypes.c_double), ("eps_rot", ctypes.c_double), ("eps_lin", ctypes.c_double),
         ("eps_slide", ctypes.c_double), ("damping_ramp", ctypes.c_double),
         ("max_step", ctypes.c_double),
+        ("bearing_stiffness", ctypes.c_double), ("bearing_beta", ctypes.c_double),
+        ("max_lift", ctypes.c_double), ("tip_lift", ctypes.c_double),
         ("hoist_mode", ctypes.c_int), ("falls", ctypes.c_int), ("tyres", ctypes.c_int),
         ("slew_mode", ctypes.c_int), ("luff_mode", ctypes.c_int), ("tele_mode", ctypes.c_int),
         ("travel_mode", ctypes.c_int),
@@ -440,6 +455,12 @@ class _CraneDiag(ctypes.Structure):
                 ("V", ctypes.c_double), ("T", ctypes.c_double), ("rope", ctypes.c_double),
                 ("lc", ctypes.c_double), ("dlc", ctypes.c_double),
                 ("on_ground", ctypes.c_int), ("at_stop", ctypes.c_int)]
+
+
+class _AdvanceInfo(ctypes.Structure):
+    """ctypes twin of ``struct crane_advance_info``."""
+
+    _fields_ = [("lift", ctypes.c_double), ("index", ctypes.c_int), ("n_sub", ctypes.c_int)]
 
 
 class NativeStepper:
@@ -464,10 +485,16 @@ class NativeStepper:
         lib.crane_model_size.restype = ctypes.c_int
         lib.crane_model_ngen.restype = ctypes.c_int
         lib.crane_diag_size.restype = ctypes.c_int
+        lib.crane_step_abi.restype = ctypes.c_int
+        lib.crane_advance_info_size.restype = ctypes.c_int
+        if lib.crane_step_abi() != _ABI:
+            raise OSError(f"the library's native step has ABI {lib.crane_step_abi()}, this module {_ABI}")
         if lib.crane_model_size() != ctypes.sizeof(_CraneModel):
             raise OSError("struct crane_model in the library does not match native._CraneModel")
         if lib.crane_diag_size() != ctypes.sizeof(_CraneDiag):
             raise OSError("struct crane_diag in the library does not match native._CraneDiag")
+        if lib.crane_advance_info_size() != ctypes.sizeof(_AdvanceInfo):
+            raise OSError("struct crane_advance_info in the library does not match native._AdvanceInfo")
         if lib.crane_model_ngen() != M.N_GEN or (M.N_Q, M.N_X) != (_NQ, _NX):
             raise OSError("the native step was written for other model dimensions")
         if (M.I_LU, M.I_VW, M.I_ED, M.I_EI) != (36, 37, 38, 39):
@@ -504,6 +531,8 @@ class NativeStepper:
         c.eps_slide = getattr(F, "EPS_SLIDE", F.EPS_LIN)       # optional in forces.py
         c.damping_ramp = getattr(F, "DAMPING_RAMP", 0.0)       # 0: damper acts at once
         c.max_step = v["solver.max_step"]
+        c.bearing_stiffness, c.bearing_beta = v["bearing.stiffness"], v["bearing.damping_beta"]
+        c.max_lift, c.tip_lift = v["stability.max_lift"], v["stability.tip_lift"]
         c.hoist_mode, c.falls, c.tyres = model.hoist_mode, model.falls, int(bool(model.tyres))
         c.slew_mode, c.luff_mode = int(v["slew.mode"]), int(v["luff.mode"])
         c.tele_mode, c.travel_mode = int(v["telescope.mode"]), int(v["travel.mode"])
@@ -524,6 +553,19 @@ class NativeStepper:
         self._step.argtypes = [vp, vp, vp, ctypes.c_double, ctypes.c_double, vp]
         self._step.restype = ctypes.c_int
         self.max_step = c.max_step
+        # the simulator's step on the stepper's own buffers: pointers computed once
+        self.x = np.zeros(_NX)          # state, overwritten by a successful advance()
+        self.u = np.zeros(_NU)          # inputs
+        self.out = np.zeros(_NOUT)      # outputs of the last advance() / fill_outputs()
+        self.info = _AdvanceInfo()      # details of the last advance() (error reports)
+        self._bufs = (self._cp, _ptr(self.x), _ptr(self.u))
+        self._p_out, self._p_info = _ptr(self.out), ctypes.addressof(self.info)
+        self._advance = lib.crane_advance
+        self._advance.argtypes = [vp, vp, vp, ctypes.c_double, ctypes.c_double, ctypes.c_int, vp, vp]
+        self._advance.restype = ctypes.c_int
+        self._outputs = lib.crane_outputs
+        self._outputs.argtypes = [vp, vp, vp, ctypes.c_int, vp]
+        self._outputs.restype = ctypes.c_int
 
     @classmethod
     def for_model(cls, model):
@@ -571,3 +613,29 @@ class NativeStepper:
         x_new = np.empty(_NX)
         self._step(self._cp, _ptr(x), _ptr(u), float(h), float(sub_step or 0.0), _ptr(x_new))
         return x_new
+
+    # ---- on the stepper's buffers x, u, out (the simulator's hot path) ----------------
+    def advance(self, h: float, sub_step: float, tipped: bool) -> int:
+        """``CraneSimulator.step`` on ``self.x`` and ``self.u`` in one C call.
+
+        Checks the inputs, integrates (as :meth:`step`), checks finiteness and
+        ``stability.max_lift``; on success overwrites ``self.x``, applies the tipping
+        latch and writes the outputs at the new state into ``self.out``. Returns an
+        ``ADVANCE_*`` code: < 0 a failed step (``self.x``, ``self.out`` untouched,
+        details in ``self.info``), else the flags ``ADVANCE_TIPPED`` (latch set) and
+        ``ADVANCE_OUTPUTS_NAN``.
+        """
+        cp, px, pu = self._bufs
+        return self._advance(cp, px, pu, h, sub_step, tipped, self._p_out, self._p_info)
+
+    def fill_outputs(self, tipped: bool) -> bool:
+        """Outputs at ``self.x``, ``self.u`` into ``self.out``; True if all are finite."""
+        cp, px, pu = self._bufs
+        return self._outputs(cp, px, pu, tipped, self._p_out) == 1
+
+    def outputs(self, x, u, tipped: bool = False) -> np.ndarray:
+        """``CraneSimulator._compute_outputs`` at (x, u) in C, as a new array."""
+        x, u = _as_input(x, _NX), _as_input(u, _NU)
+        o = np.empty(_NOUT)
+        self._outputs(self._cp, _ptr(x), _ptr(u), int(tipped), _ptr(o))
+        return o

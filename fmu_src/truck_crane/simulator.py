@@ -15,6 +15,7 @@ import numpy as np
 from .model import I_ED, I_EI, I_LU, N_Q, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
 from .linearize import largest_rate
+from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
 from .statics import initial_state
 
 STABILITY = 2.0      # h |lambda|_max below RK4's limit of 2.78, with margin for contact changes
@@ -45,7 +46,8 @@ class CraneSimulator:
         self.t = 0.0
         self.x = None
         self.tipped = False
-        self._out = None
+        self._out = None            # outputs at (t, x, inputs), computed on demand
+        self._out_finite = True     # native path: crane_outputs' finiteness flag for _out
 
     # ---- life cycle --------------------------------------------------------------
     def initialize(self, t0: float = 0.0) -> None:
@@ -74,52 +76,107 @@ class CraneSimulator:
         """Advance by the communication interval h (> 0)."""
         if not (h > 0.0 and math.isfinite(h)):
             raise SimulationError(f"step size {h!r} is not a positive finite number")
+        if self._stepper is not None:
+            self._step_native(h)
+            return
         bad = ~np.isfinite(self.inputs)
         if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise SimulationError(f"input {INPUTS[i].name} = {self.inputs[i]!r} is not finite")
+            raise self._bad_input(int(np.flatnonzero(bad)[0]))
         n = max(1, math.ceil(h / self.sub_step - 1e-9))
         dt = h / n
         x, u, f = self.x, self.inputs.copy(), self.model.evaluate
-        if self._stepper is not None:
-            x = self._stepper.step(x, u, h, self.sub_step)
-        else:
-            for _ in range(n):
-                k1 = f(x, u)
-                k2 = f(x + 0.5 * dt * k1, u)
-                k3 = f(x + 0.5 * dt * k2, u)
-                k4 = f(x + dt * k3, u)
-                x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        for _ in range(n):
+            k1 = f(x, u)
+            k2 = f(x + 0.5 * dt * k1, u)
+            k3 = f(x + 0.5 * dt * k2, u)
+            k4 = f(x + dt * k3, u)
+            x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if not np.all(np.isfinite(x)):
-            raise SimulationError(f"the solution became non-finite in [{self.t}, {self.t + h}]")
+            raise self._non_finite(h)
         lift = -x[:4].min()
         if lift > self.model.par["stability.max_lift"]:
             self.tipped = True
-            i = int(np.argmin(x[:4]))
-            raise SimulationError(
-                f"the crane tipped over at t = {self.t + h:.3f} s: support S{i} lifted {lift:.3f} m "
-                f"(beyond stability.max_lift = {self.model.par['stability.max_lift']} m, where the "
-                "model's small-tilt chassis kinematics end); state kept at t = {:.3f} s".format(self.t))
+            raise self._tipped_over(h, int(np.argmin(x[:4])), lift)
         self.x = x
         self.t += h
         self._out = None
-        o = self.outputs()
+        o = self.outputs(copy=False)
         if not self.tipped:
             lift = -self.x[:4]
             tip = self.model.par["stability.tip_lift"]
             self.tipped = any(lift[a] > tip and lift[b] > tip for a, b in SIDES)
             o[_TIPPED] = float(self.tipped)
 
+    def _step_native(self, h: float) -> None:
+        """step() as one C call (crane_advance): same checks, state and outputs."""
+        st = self._bind_native()
+        r = st.advance(h, self.sub_step, self.tipped)
+        if r < 0:
+            info = st.info
+            if r == ADVANCE_BAD_INPUT:
+                raise self._bad_input(info.index)
+            if r == ADVANCE_NON_FINITE:
+                raise self._non_finite(h)
+            self.tipped = True
+            raise self._tipped_over(h, info.index, info.lift)
+        self.t += h
+        self.tipped = bool(r & ADVANCE_TIPPED)
+        self._out = st.out
+        self._out_finite = not r & ADVANCE_OUTPUTS_NAN
+
+    def _bind_native(self):
+        """The stepper, with self.x and self.inputs being its buffers (the C code works
+        on those in place; arrays assigned by initialize, set_state or a caller are
+        copied in)."""
+        st = self._stepper
+        if self.x is not st.x:
+            st.x[:] = self.x
+            self.x = st.x
+        if self.inputs is not st.u:
+            st.u[:] = self.inputs
+            self.inputs = st.u
+        return st
+
+    # ---- failed steps (both paths) -----------------------------------------------
+    def _bad_input(self, i: int) -> SimulationError:
+        return SimulationError(f"input {INPUTS[i].name} = {self.inputs[i]!r} is not finite")
+
+    def _non_finite(self, h: float) -> SimulationError:
+        return SimulationError(f"the solution became non-finite in [{self.t}, {self.t + h}]")
+
+    def _tipped_over(self, h: float, i: int, lift: float) -> SimulationError:
+        return SimulationError(
+            f"the crane tipped over at t = {self.t + h:.3f} s: support S{i} lifted {lift:.3f} m "
+            f"(beyond stability.max_lift = {self.model.par['stability.max_lift']} m, where the "
+            "model's small-tilt chassis kinematics end); state kept at t = {:.3f} s".format(self.t))
+
     # ---- outputs -------------------------------------------------------------------
-    def outputs(self) -> np.ndarray:
-        """Output vector in :data:`truck_crane.signals.OUTPUTS` order (Booleans 0/1)."""
+    def outputs(self, copy: bool = True) -> np.ndarray:
+        """Output vector in :data:`truck_crane.signals.OUTPUTS` order (Booleans 0/1).
+
+        A new array; with ``copy=False`` the simulator's own, which the next step or
+        set_* call overwrites (for callers that copy it at once, e.g. the FMU)."""
         if self._out is None:
             self._out = self._compute_outputs()
-        return self._out
+        return self._out.copy() if copy else self._out
+
+    def outputs_finite(self) -> bool:
+        """True if every output is finite (the native step reports it as a flag)."""
+        o = self.outputs(copy=False)
+        return self._out_finite if self._stepper is not None else bool(np.isfinite(o).all())
 
     def _compute_outputs(self) -> np.ndarray:
+        if self._stepper is not None:
+            st = self._bind_native()
+            self._out_finite = st.fill_outputs(self.tipped)
+            return st.out
+        return self._python_outputs(self.model.evaluate)
+
+    def _python_outputs(self, evaluate) -> np.ndarray:
+        """The outputs from ``evaluate(x, u, diagnostics=True)`` (``CraneModel.evaluate``
+        or ``NativeStepper.evaluate``); crane_outputs.c mirrors this."""
         m, x = self.model, self.x
-        _, d = (self._stepper or m).evaluate(x, self.inputs, diagnostics=True)
+        _, d = evaluate(x, self.inputs, diagnostics=True)
         q, qd = x[:N_Q], x[N_Q:2 * N_Q]
         v = m.par
         o = np.empty(len(OUTPUTS))

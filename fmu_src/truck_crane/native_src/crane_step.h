@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 5
+#define CRANE_STEP_ABI 6
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -19,6 +19,7 @@
 #define CRANE_I_VW 37
 #define CRANE_I_ED 38
 #define CRANE_I_EI 39
+#define CRANE_NOUT 73           /* outputs (signals.OUTPUTS order) */
 
 enum { CRANE_KINEMATIC = 0, CRANE_FORCE = 1, CRANE_ELASTIC = 2 };
 
@@ -50,6 +51,9 @@ typedef struct crane_model {
     double damping_ramp;       /* forces.DAMPING_RAMP: contact dampers ramp in over it */
     /* numerics */
     double max_step;           /* solver.max_step */
+    /* outputs and the support-lift checks of CraneSimulator.step (crane_outputs.c) */
+    double bearing_stiffness, bearing_beta;   /* bearing.stiffness, bearing.damping_beta */
+    double max_lift, tip_lift;                /* stability.max_lift, stability.tip_lift */
     /* modes and indices */
     int hoist_mode, falls, tyres, slew_mode, luff_mode, tele_mode, travel_mode;
     int g_origin, g_tip, g_load, g_boom_mid;
@@ -86,5 +90,35 @@ int crane_diag_size(void);
  * then NaN, like a non-finite solution). */
 int crane_step(const crane_model *m, const double *x, const double *u, double h, double sub_step,
                double *x_new);
+
+/* ---- crane_outputs.c ---------------------------------------------------------------- */
+
+/* The output vector o[CRANE_NOUT] of CraneSimulator._compute_outputs at state x with
+ * inputs u (tipped: the stability.tipped latch). Returns 1 if every output is finite,
+ * else 0. */
+int crane_outputs(const crane_model *m, const double *x, const double *u, int tipped, double *o);
+
+/* crane_advance results: < 0 a failed step (the state is kept), >= 0 success with flags */
+enum {
+    CRANE_ADVANCE_BAD_INPUT = -1,     /* info->index: the first non-finite input */
+    CRANE_ADVANCE_NON_FINITE = -2,    /* the solution became non-finite */
+    CRANE_ADVANCE_LIFT = -3,          /* info->index, info->lift: a support lifted beyond max_lift */
+    CRANE_ADVANCE_TIPPED = 1,         /* success flag: the stability.tipped latch is set */
+    CRANE_ADVANCE_OUTPUTS_NAN = 2     /* success flag: an output is not finite */
+};
+
+typedef struct crane_advance_info {
+    double lift;               /* largest support lift -min(q0..q3) of the new state */
+    int index;                 /* see the result codes */
+    int n_sub;                 /* RK4 sub-steps taken */
+} crane_advance_info;
+int crane_advance_info_size(void);
+
+/* The whole of CraneSimulator.step on the native path: input check, crane_step, the
+ * finiteness and max-lift checks, then (only on success) the new state written to x,
+ * the tipping latch and the outputs at the new state written to o. Returns a result
+ * code above; info may be NULL. */
+int crane_advance(const crane_model *m, double *x, const double *u, double h, double sub_step,
+                  int tipped, double *o, crane_advance_info *info);
 
 #endif
