@@ -37,6 +37,14 @@ _TYPE_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _TYPE_CODES = {"Real": 0, "Integer": 1, "Boolean": 2}
 
 
+def _index_key(idx: np.ndarray):
+    """A slice for an ascending contiguous run of indices (cheaper to index with), else
+    the index array itself."""
+    if idx.size and idx[-1] - idx[0] == idx.size - 1 and (idx.size == 1 or np.all(np.diff(idx) == 1)):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 def _unused_getter():  # pythonfmu needs a getter object; values are served from arrays
     raise RuntimeError("TableSlave serves values through get_real/get_integer/get_boolean")
 
@@ -77,6 +85,17 @@ class TableSlave:
         self._is_input = np.array([v.causality == "input" for v in table], dtype=bool)
         self._lower = np.array([-np.inf if v.min is None else v.min for v in table])
         self._upper = np.array([np.inf if v.max is None else v.max for v in table])
+        # finite stand-ins for the bounds: one comparison pair then also rejects NaN, +-inf
+        big = np.finfo(float).max
+        self._lower_finite = np.maximum(self._lower, -big)
+        self._upper_finite = np.minimum(self._upper, big)
+        # what a step writes (inputs and parameters change only through set_*)
+        self._output_key = _index_key(np.flatnonzero([v.causality == "output" for v in table]))
+        # per type the last validated value-reference list: get -> (vrs, key),
+        # set -> (vrs, key, lower, upper); the host asks with the same lists every step
+        no_vrs = ([], slice(0, 0))
+        self._get_cache = {t: no_vrs for t in _TYPE_CODES}
+        self._set_cache = {t: no_vrs + (np.empty(0), np.empty(0)) for t in _TYPE_CODES}
         self._initialized = False
         self._warned_saturation = set()
         self.failed = False
@@ -161,7 +180,7 @@ class TableSlave:
         except Exception as exc:
             self.report_error(f"step at t={current_time} (h={step_size}) failed: {type(exc).__name__}: {exc}")
             return False
-        if not np.all(np.isfinite(self.values)):
+        if not self.step_results_finite():
             bad = [self.variable_table[i].name for i in np.flatnonzero(~np.isfinite(self.values))]
             self.report_error(f"step at t={current_time} produced non-finite values: {bad}")
             return False
@@ -175,29 +194,64 @@ class TableSlave:
             return False
         return True
 
-    def get_real(self, vrs):
+    def step_results_finite(self) -> bool:
+        """True if what ``advance`` wrote is finite (default: every output value).
+        Models that know it already (a flag of their step) override this."""
+        return bool(np.isfinite(self.values[self._output_key]).all())
+
+    def _get_key(self, type_name: str, vrs):
+        """Index (slice or array) of a validated ``vrs`` list, None if invalid (reported)."""
         idx = np.asarray(vrs, dtype=int)
-        if not self._check(self._gettable["Real"], idx, "get_real"):
-            return [math.nan] * len(vrs)
-        return self.values[idx].tolist()
+        if not self._check(self._gettable[type_name], idx, f"get_{type_name.lower()}"):
+            return None
+        key = _index_key(idx)
+        if type(vrs) is list:
+            self._get_cache[type_name] = (list(vrs), key)
+        return key
+
+    def get_real(self, vrs):
+        cached, key = self._get_cache["Real"]
+        if type(vrs) is not list or vrs != cached:
+            key = self._get_key("Real", vrs)
+            if key is None:
+                return [math.nan] * len(vrs)
+        return self.values[key].tolist()
 
     def get_integer(self, vrs):
-        idx = np.asarray(vrs, dtype=int)
-        if not self._check(self._gettable["Integer"], idx, "get_integer"):
-            return [0] * len(vrs)
-        return self.values[idx].astype(int).tolist()
+        cached, key = self._get_cache["Integer"]
+        if type(vrs) is not list or vrs != cached:
+            key = self._get_key("Integer", vrs)
+            if key is None:
+                return [0] * len(vrs)
+        return self.values[key].astype(int).tolist()
 
     def get_boolean(self, vrs):
-        idx = np.asarray(vrs, dtype=int)
-        if not self._check(self._gettable["Boolean"], idx, "get_boolean"):
-            return [False] * len(vrs)
-        return (self.values[idx] != 0.0).tolist()
+        cached, key = self._get_cache["Boolean"]
+        if type(vrs) is not list or vrs != cached:
+            key = self._get_key("Boolean", vrs)
+            if key is None:
+                return [False] * len(vrs)
+        return (self.values[key] != 0.0).tolist()
 
     def _store(self, type_name: str, vrs, values) -> None:
-        idx = np.asarray(vrs, dtype=int)
-        if not self._check(self._settable[type_name], idx, f"set_{type_name.lower()}"):
-            return
+        cached, key, lower, upper = self._set_cache[type_name]
+        if type(vrs) is not list or vrs != cached:
+            idx = np.asarray(vrs, dtype=int)
+            if not self._check(self._settable[type_name], idx, f"set_{type_name.lower()}"):
+                return
+            key, lower, upper = _index_key(idx), self._lower_finite[idx], self._upper_finite[idx]
+            if type(vrs) is list:
+                self._set_cache[type_name] = (list(vrs), key, lower, upper)
         x = np.asarray(values, dtype=float)
+        # fast path: all finite and within range, so no message and no saturation
+        if x.shape == lower.shape and (lower <= x).all() and (x <= upper).all():
+            self.values[key] = x
+            return
+        self._store_checked(np.asarray(vrs, dtype=int), x)
+
+    def _store_checked(self, idx: np.ndarray, x: np.ndarray) -> None:
+        """Store with the messages: non-finite values refused, parameters out of range
+        reported, inputs saturated to their range (warned once per input)."""
         finite = np.isfinite(x)
         if not finite.all():
             names = [self.variable_table[i].name for i in idx[~finite]]
@@ -227,7 +281,7 @@ class TableSlave:
         self._store("Integer", vrs, values)
 
     def set_boolean(self, vrs, values):
-        self._store("Boolean", vrs, [1.0 if v else 0.0 for v in values])
+        self._store("Boolean", vrs, np.array(values, dtype=bool).astype(float))
 
     def _parameter_problems(self) -> list:
         problems = []

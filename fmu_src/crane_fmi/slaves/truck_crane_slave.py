@@ -22,7 +22,7 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from crane_fmi.slave_base import TableSlave
-from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, INPUT_VRS, OUTPUT_VRS, TABLE
+from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, INPUT_BLOCK, INPUT_VRS, OUTPUT_BLOCK, TABLE
 from truck_crane.parameters import ParameterError, resolve_parameters
 from truck_crane.signals import INPUT_INDEX
 from truck_crane.simulator import CraneSimulator
@@ -60,8 +60,8 @@ class TruckCrane(TableSlave, Fmi2Slave):
         if self.values[hoist_force] == 0.0:
             # force hoist mode: start from the static rope force unless the host set one
             self.values[hoist_force] = self.simulator.inputs[INPUT_INDEX["hoist.force"]]
-        self.simulator.set_inputs(self.values[INPUT_VRS])
-        self.values[OUTPUT_VRS] = self.simulator.outputs()
+        self.simulator.set_inputs(self.values[INPUT_BLOCK])
+        self.values[OUTPUT_BLOCK] = self.simulator.outputs(copy=False)
         kernel = getattr(getattr(self.simulator.model, "eom", None), "name", "unknown")
         self.log(f"{self.instance_name}: initialized at t={self.time:g} s, {kernel} kernel, "
                  f"truck_crane from {_os.path.dirname(_sys.modules[CraneSimulator.__module__].__file__)}", Fmi2Status.ok)
@@ -71,10 +71,14 @@ class TruckCrane(TableSlave, Fmi2Slave):
         return CraneSimulator(parameters)
 
     def advance(self, time, step_size):
+        # inputs and outputs are contiguous blocks of self.values: two slice copies
         sim = self.simulator
-        sim.set_inputs(self.values[INPUT_VRS])
+        sim.set_inputs(self.values[INPUT_BLOCK])
         sim.step(step_size)
-        self.values[OUTPUT_VRS] = sim.outputs()
+        self.values[OUTPUT_BLOCK] = sim.outputs(copy=False)
+
+    def step_results_finite(self):
+        return self.simulator.outputs_finite()     # the native step's flag: no scan
 
     # ------------------------------------------------------------ FMU state
     def get_model_state(self):

@@ -61,6 +61,11 @@ INPUT_VRS = np.array([TABLE.value_reference(s.name) for s in INPUTS], dtype=np.i
 OUTPUT_VRS = np.array([TABLE.value_reference(s.name) for s in OUTPUTS], dtype=np.intp)
 #: Value references of the parameters, in :data:`truck_crane.parameters.PARAMETERS` order.
 PARAMETER_VRS = np.array([TABLE.value_reference(n) for n in PARAMETERS], dtype=np.intp)
+#: The input and output blocks as slices of the value array (views, no copies).
+INPUT_BLOCK = slice(int(INPUT_VRS[0]), int(INPUT_VRS[-1]) + 1)
+OUTPUT_BLOCK = slice(int(OUTPUT_VRS[0]), int(OUTPUT_VRS[-1]) + 1)
+assert np.array_equal(np.arange(len(TABLE))[INPUT_BLOCK], INPUT_VRS)
+assert np.array_equal(np.arange(len(TABLE))[OUTPUT_BLOCK], OUTPUT_VRS)
 
 
 def parameter_markdown() -> str:
