@@ -10,7 +10,11 @@ NO_DAMPING = {"ground.damping": 0, "outrigger.damping": 0, "chassis.damping_beta
               "bearing.damping_beta": 0, "boom.damping_beta": 0, "luff.cylinder_damping": 0,
               "hoist.damping_ratio": 0, "load.ground_damping": 0, "slew.friction_torque": 0,
               "slew.viscous": 0, "luff.friction_torque": 0, "telescope.friction_force": 0,
-              "hoist.friction_force": 0}
+              "hoist.friction_force": 0,
+              # converged step: at the default, stability-bounded sub-step (5 ms) RK4 damps
+              # the now undamped 60 Hz support modes numerically; this test is about the
+              # equations, not the integrator's numerical damping
+              "solver.max_step": 0.002}
 
 
 def energy(o):

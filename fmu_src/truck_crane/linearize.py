@@ -1,6 +1,8 @@
 """Small oscillations: the model linearized about a static state (eigenvalues of M^-1 K)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg
 
@@ -47,11 +49,10 @@ def dominant_mode(model: CraneModel, x0: np.ndarray, coordinate: int, coords=Non
     return float(w[int(np.argmax(share))])
 
 
-def largest_rate(model: CraneModel, x0: np.ndarray, h: float = 1e-7) -> float:
-    """Largest |eigenvalue| of the linearized first-order system about x0 [1/s].
+def first_order_eigenvalues(model: CraneModel, x0: np.ndarray, h: float = 1e-7) -> np.ndarray:
+    """Eigenvalues of the linearized first-order system about x0 [1/s] (free coordinates).
 
-    Stiff damping (Rayleigh) and contact springs both enter; an explicit RK4 step is
-    stable for h |lambda| < 2.78.
+    Stiff damping (Rayleigh) and contact springs both enter.
     """
     coords = model.drives.free
     n = len(coords)
@@ -68,4 +69,30 @@ def largest_rate(model: CraneModel, x0: np.ndarray, h: float = 1e-7) -> float:
             xp[off + c] += h
             xm[off + c] -= h
             A[n:, col] = (qdd(xp) - qdd(xm)) / (2 * h)
-    return float(np.abs(np.linalg.eigvals(A)).max())
+    return np.linalg.eigvals(A)
+
+
+def largest_rate(model: CraneModel, x0: np.ndarray, h: float = 1e-7) -> float:
+    """Largest |eigenvalue| of the linearized first-order system about x0 [1/s]."""
+    return float(np.abs(first_order_eigenvalues(model, x0, h)).max())
+
+
+def rk4_amplification(z):
+    """Amplification factor of one classical RK4 step on y' = lambda y, z = h lambda."""
+    return 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+
+
+def rk4_step_limit(eigenvalues) -> float:
+    """Largest step h for which RK4 amplifies no mode more than the exact solution does
+    (|R(h lambda)| <= max(1, |exp(h lambda)|)), i.e. every eigenvalue lies inside RK4's
+    stability region; the boundary is found on a grid of 4,000 steps per eigenvalue
+    (relative resolution 1e-3). Infinite if no eigenvalue limits the step."""
+    lam = np.asarray(eigenvalues, dtype=complex)
+    lam = lam[np.abs(lam) > 0]
+    if lam.size == 0:
+        return math.inf
+    t = np.linspace(1e-3, 4.0, 4000)                  # h |lambda|: RK4's region ends below 3
+    z = t[None, :] * (lam / np.abs(lam))[:, None]
+    bad = np.abs(rk4_amplification(z)) > np.maximum(1.0, np.abs(np.exp(z))) + 1e-12
+    limits = [t[np.argmax(row)] / a for row, a in zip(bad, np.abs(lam)) if row.any()]
+    return float(min(limits)) if limits else math.inf

@@ -14,11 +14,11 @@ import numpy as np
 
 from .model import I_ED, I_EI, I_LU, N_Q, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
-from .linearize import largest_rate
+from .linearize import first_order_eigenvalues, rk4_step_limit
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
 from .statics import initial_state
 
-STABILITY = 2.0      # h |lambda|_max below RK4's limit of 2.78, with margin for contact changes
+STABILITY_MARGIN = 0.8   # sub-step at 80 % of RK4's stability limit: room for contact changes
 
 SIDES = ((0, 1), (2, 3), (0, 2), (1, 3))     # front, rear, left, right support pairs
 
@@ -54,9 +54,9 @@ class CraneSimulator:
         """Static equilibrium start (eq. 13); in force hoist mode the hoist.force input
         is set to the static rope force unless the caller sets it afterwards."""
         self.x, u0 = initial_state(self.model)
-        # bound the RK4 sub-step by the stability limit of the stiffest (damped) mode
-        rate = largest_rate(self.model, self.x)
-        self.sub_step = min(self.model.par["solver.max_step"], STABILITY / rate)
+        # bound the RK4 sub-step by RK4's stability region over all linearized modes
+        limit = rk4_step_limit(first_order_eigenvalues(self.model, self.x))
+        self.sub_step = min(self.model.par["solver.max_step"], STABILITY_MARGIN * limit)
         if self.model.hoist_mode == 1:
             self.inputs[INPUT_INDEX["hoist.force"]] = u0[6]
         self.t = float(t0)
