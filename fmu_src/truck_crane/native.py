@@ -30,7 +30,7 @@ forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
                                 contact, wind, friction, drive inputs, kinematic
                                 followers and winch follower, partition solve,
                                 drive power, state derivative
-    solve_lu()                  numpy.linalg.solve (LU with partial pivoting)
+    solve_cholesky()            numpy.linalg.solve (M_ff is symmetric positive definite)
     crane_step()                CraneSimulator.step: sub-step count, RK4 loop,
                                 finiteness check (the input check and the outputs
                                 stay in Python)

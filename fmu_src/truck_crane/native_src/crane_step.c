@@ -160,38 +160,37 @@ static double drive_command(const crane_model *m, int i, const double *u)
 
 /* numpy.linalg.solve for the small dense system A y = b (A n x n, row major, both
  * overwritten; y returned in b): LU with partial pivoting. Returns 0, 1 if singular. */
-static int solve_lu(int n, double *A, double *b)
+/* Solve A x = b in place for symmetric positive definite A (the mass matrix of the
+ * free coordinates) by Cholesky, A = L L^T, using the lower triangle. Returns 1 if A is
+ * not positive definite (singular), else 0. */
+static int solve_cholesky(int n, double *A, double *b)
 {
     int i, j, k;
-    for (k = 0; k < n; k++) {
-        int piv = k;
-        double amax = fabs(A[k * n + k]);
-        for (i = k + 1; i < n; i++) {
-            double a = fabs(A[i * n + k]);
-            if (a > amax) { amax = a; piv = i; }
-        }
-        if (amax == 0.0)
+    for (j = 0; j < n; j++) {
+        double d = A[j * n + j];
+        for (k = 0; k < j; k++)
+            d -= A[j * n + k] * A[j * n + k];
+        if (!(d > 0.0))
             return 1;
-        if (piv != k) {
-            double t;
-            for (j = 0; j < n; j++) {
-                t = A[k * n + j]; A[k * n + j] = A[piv * n + j]; A[piv * n + j] = t;
-            }
-            t = b[k]; b[k] = b[piv]; b[piv] = t;
-        }
-        for (i = k + 1; i < n; i++) {
-            double l = A[i * n + k] / A[k * n + k];
-            if (l == 0.0)
-                continue;
-            for (j = k + 1; j < n; j++)
-                A[i * n + j] -= l * A[k * n + j];
-            b[i] -= l * b[k];
+        d = sqrt(d);
+        A[j * n + j] = d;
+        for (i = j + 1; i < n; i++) {
+            double s = A[i * n + j];
+            for (k = 0; k < j; k++)
+                s -= A[i * n + k] * A[j * n + k];
+            A[i * n + j] = s / d;
         }
     }
-    for (i = n - 1; i >= 0; i--) {
+    for (i = 0; i < n; i++) {                 /* L y = b */
         double s = b[i];
-        for (j = i + 1; j < n; j++)
-            s -= A[i * n + j] * b[j];
+        for (k = 0; k < i; k++)
+            s -= A[i * n + k] * b[k];
+        b[i] = s / A[i * n + i];
+    }
+    for (i = n - 1; i >= 0; i--) {            /* L^T x = y */
+        double s = b[i];
+        for (k = i + 1; k < n; k++)
+            s -= A[k * n + i] * b[k];
         b[i] = s / A[i * n + i];
     }
     return 0;
@@ -408,7 +407,7 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
             s += M[fre[i] * NQ + kin[j]] * a_kin[j];
         rhs[i] = f[fre[i]] - s;
     }
-    if (solve_lu(nf, Mff, rhs) != 0) {
+    if (solve_cholesky(nf, Mff, rhs) != 0) {
         for (i = 0; i < nf; i++)
             rhs[i] = NAN;
         singular = 1;
