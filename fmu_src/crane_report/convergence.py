@@ -1,4 +1,4 @@
-"""Convergence of the peaks in the RK4 sub-step (solver.max_step 4, 2, 1, 0.5 ms)."""
+"""Convergence of the peaks in the RK4 sub-step (solver.max_step 5, 2.5, 1.25, 0.625 ms)."""
 from __future__ import annotations
 
 import math
@@ -13,7 +13,7 @@ from .context import Context, Section, g, md_table, run_with_sub_step, sub_step
 KEYS = [("q[7]", 1.0, "rad"), ("q[8]", 1.0, "rad"), ("q[14]", math.degrees(1), "deg"),
         ("rope.force", 1e-3, "kN"), ("S0.force", 1e-3, "kN"), ("S2.force", 1e-3, "kN"),
         ("bearing.moment", 1e-3, "kN.m")]
-MAX_STEPS = (0.004, 0.002, 0.001, 0.0005)
+MAX_STEPS = (0.005, 0.0025, 0.00125, 0.000625)
 
 
 def _peaks(r):
@@ -53,13 +53,14 @@ def section_convergence(ctx: Context) -> Section:
     d3 = durations(ctx)["table1"]
     forced = () if ctx.short else (0.0002,)
     cols3, rows3, dev3 = _study(ctx, 3, d3, forced)
-    cols1, rows1, dev1 = _study(ctx, 1, d3, (), (0.004, 0.002) if ctx.short else MAX_STEPS)
+    cols1, rows1, dev1 = _study(ctx, 1, d3, (), (0.005, 0.0025) if ctx.short else MAX_STEPS)
     numbers = {"case3": {c[0]: {"sub_step": c[1], "peaks": c[2]} for c in cols3}, "case3_dev": dev3,
                "case1": {c[0]: {"sub_step": c[1], "peaks": c[2]} for c in cols1}, "case1_dev": dev1}
     stab = min(c[1] for c in cols3[:len(MAX_STEPS)])
     md = f"""Peaks (largest absolute value over the run) of key outputs against the sub-step.
-The simulator uses RK4 sub-steps of min(`solver.max_step`, 2 / |lambda|max) with
-|lambda|max the largest eigenvalue of the linearized first-order system at the start.
+The simulator uses RK4 sub-steps of min(`solver.max_step`, 0.8 h_RK4), with h_RK4 the
+largest step for which every eigenvalue of the linearized first-order system at the
+start lies in RK4's stability region.
 
 **Table 1 case 3** (slack rope; {d3:g} s): with the load on its ground contact the
 stability bound is {stab * 1e3:.3g} ms, below every requested `solver.max_step`, so all
