@@ -169,3 +169,35 @@ def test_table_rejects_inconsistent_variables():
         VariableTable([real_input("x", "m", "A."), real_input("x", "m", "B.")])
     with pytest.raises(ValueError, match="unknown inputs"):
         VariableTable([real_output("y", "m", "Y.", depends_on=("nope",))])
+
+
+def test_cached_value_reference_lists_follow_every_change(probe_fmu):
+    """get_*/set_* validate a value-reference list once and reuse it while the host
+    repeats it: other lists, new values and bad values must still be served right."""
+    inst = Instance(probe_fmu)
+    s, vr = inst.slave, inst.vr
+    u, y, k = vr["u"], vr["y"], vr["k"]
+    s.exitInitializationMode()
+    s.setReal([u], [1.5])
+    s.doStep(0.0, 0.1)                                  # y = 2 * 1.5 + 1
+    for _ in range(2):                                  # the second round hits the cache
+        assert s.getReal([y, u]) == [4.0, 1.5]
+        assert s.getReal([u]) == [1.5]
+        assert s.getReal([u, y]) == [1.5, 4.0]
+        assert s.getReal([k, y, k]) == [2.0, 4.0, 2.0]
+    s.setReal([u], [2.0])                               # same list, new value
+    s.doStep(0.1, 0.1)                                  # y = 2 * 2 + 2
+    assert s.getReal([y, u]) == [6.0, 2.0]
+    assert s.getInteger([vr["n.offset"]]) == [0]
+    assert s.getBoolean([vr["fail_in_step"]]) == [False]
+    s.setReal([k], [5.0])                               # in range: no message
+    assert not [m for status, m in inst.messages if status == 3]
+    s.setReal([k], [20.0])                              # same list, out of range: reported
+    s.setReal([u], [float("nan")])                      # same list, non-finite: refused
+    errors = [m for status, m in inst.messages if status == 3]
+    assert any("k=20" in m for m in errors) and any("non-finite value for ['u']" in m for m in errors)
+    assert s.getReal([u, k]) == [2.0, 20.0]
+    assert np.isnan(s.getReal([vr["n.offset"]])).all()  # an Integer through get_real
+    assert any("get_real with invalid value references" in m for _, m in inst.messages)
+    assert s.getReal([u]) == [2.0]                      # the valid list still served
+    s.freeInstance()

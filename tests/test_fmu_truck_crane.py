@@ -382,6 +382,29 @@ def test_nan_input_refuses_the_step_and_keeps_the_state(md, unzipped, reference)
     assert_outputs_equal(rows, reference[11:21])
 
 
+def test_get_real_serves_changing_value_reference_lists(md, unzipped):
+    """The slave validates a value-reference list once and reuses it while the host
+    repeats it; other lists (subsets, other orders, repeats, inputs and parameters)
+    in between must be served with the current values."""
+    inst = Instance(md, unzipped, "vr_lists")
+    reference = run_direct(3)
+    vr = inst.vr
+    mass, speed = vr["load.mass"], vr["hoist.speed_cmd"]
+    lists = [inst.out_real[::-1], inst.out_real[5:9], [inst.out_real[3]] * 3 + [mass, speed]]
+    for k in range(1, 4):
+        inst.step()
+        expected = dict(zip(OUT_NAMES, reference[k]))
+        by_vr = {vr[n]: expected[n] for n in REAL_OUTPUTS}
+        by_vr.update({mass: PARAMETERS["load.mass"].value, speed: speed_at((k - 1) * H)})
+        for vrs in lists + lists[::-1]:
+            got = inst.slave.getReal(vrs)
+            assert got == pytest.approx([by_vr[v] for v in vrs], rel=1e-12, abs=1e-300), vrs
+        bools = inst.out_bool[::-1]
+        assert inst.slave.getBoolean(bools) == [bool(expected[n]) for n in BOOLEAN_OUTPUTS[::-1]]
+    assert not inst.errors()
+    inst.free()
+
+
 def test_the_fmu_runs_its_bundled_packages(fmu, tmp_path):
     """In a fresh interpreter that cannot see the source tree, the FMU runs on the
     truck_crane it carries in its resources."""

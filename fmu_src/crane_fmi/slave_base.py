@@ -231,7 +231,7 @@ class TableSlave:
             key = self._get_key("Boolean", vrs)
             if key is None:
                 return [False] * len(vrs)
-        return (self.values[key] != 0.0).tolist()
+        return self.values[key].astype(bool).tolist()      # nonzero -> True, as != 0.0
 
     def _store(self, type_name: str, vrs, values) -> None:
         cached, key, lower, upper = self._set_cache[type_name]
@@ -244,7 +244,7 @@ class TableSlave:
                 self._set_cache[type_name] = (list(vrs), key, lower, upper)
         x = np.asarray(values, dtype=float)
         # fast path: all finite and within range, so no message and no saturation
-        if x.shape == lower.shape and (lower <= x).all() and (x <= upper).all():
+        if x.shape == lower.shape and np.count_nonzero((lower <= x) & (x <= upper)) == x.size:
             self.values[key] = x
             return
         self._store_checked(np.asarray(vrs, dtype=int), x)
