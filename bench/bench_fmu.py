@@ -1,22 +1,31 @@
-"""Real-time factor of the TruckCrane FMU under fmpy, and which kernel it runs on.
+"""Real-time factor of the TruckCrane FMU under fmpy.simulate_fmu, and where the time goes.
 
 Usage::
 
-    python bench/bench_fmu.py [--duration 5] [--fmu dist/TruckCrane.fmu]
+    python bench/bench_fmu.py [--duration 20] [--fmu dist/TruckCrane.fmu] [--no-python]
 
-Builds the FMU through build_fmu.py into a temporary folder (unless --fmu is given),
-then, each in a fresh process (pythonfmu binaries must not be unloaded in a process
-that keeps running), simulates the Table 1 case 1 hoisting run (hoist 0.25 m/s from
-t = 0.5 s) with fmpy.simulate_fmu for 10 ms and 1 ms communication steps and prints
-RTF = simulated time / wall time (> 1 is faster than real time). The FMU log line
-``truck_crane from ...`` and the kernel the bundled package loads are reported too.
-No assertions: figures depend on the machine.
+Builds TruckCrane.fmu (unless --fmu is given) and NullCrane.fmu (the same interface and
+FMI adapter with no physics, bench/null_crane_slave.py) into a temporary folder. Then,
+each in a fresh process (pythonfmu binaries must not be unloaded in a process that
+keeps running), it runs the default lift scenario (Table 1 case 1: 3 t, hoist 0.25 m/s
+from 0.5 s to 4 s) for ``--duration`` simulated seconds with ``fmpy.simulate_fmu``:
+input table of all 14 inputs, fmpy's default recording of every output, for 10 ms and
+1 ms communication steps, on
+
+* TruckCrane, native kernel (as shipped),
+* TruckCrane, pure-Python kernels (``TRUCK_CRANE_BACKEND=python``),
+* NullCrane: the floor that fmpy, pythonfmu and the adapter cost without physics.
+
+RTF = simulated time / wall time (> 1 is faster than real time), with and without the
+start-up (extract, instantiate, initialize: static equilibrium included), which is also
+timed on its own. No assertions: the figures depend on the machine.
 """
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
+import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -25,30 +34,60 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 _CHILD = r"""
-import json, sys, time
-import numpy as np
-from fmpy import simulate_fmu
-fmu, t_end, h = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
-rows = [(0.0, 0.0), (0.5, 0.0), (0.5, 0.25), (t_end, 0.25)]
-signal = np.array(rows, dtype=[("time", float), ("hoist.speed_cmd", float)])
-wall = time.perf_counter()
-res = simulate_fmu(fmu, stop_time=t_end, step_size=h, output_interval=h, input=signal,
-                   output=["rope.force", "q[8]"])
-wall = time.perf_counter() - wall
-print(json.dumps({"wall": wall, "n": len(res), "q8_max": float(np.max(np.abs(res["q[8]"])))}))
+import json, sys, time, os
+t_import = time.perf_counter()
+from fmpy import simulate_fmu, read_model_description, extract
+from fmpy.fmi2 import FMU2Slave
+from crane_cosim.fmu_run import input_table, start_values
+from truck_crane.scenarios import table1_case
+fmu, t_end, h, what = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
+import dataclasses
+scenario = dataclasses.replace(table1_case(1, duration=t_end), output_interval=h)
+signal = input_table(scenario)
+start = start_values(scenario.parameters)
+if what == "startup":
+    t0 = time.perf_counter()
+    md = read_model_description(fmu)
+    d = extract(fmu)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="a")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    print(json.dumps({"startup": time.perf_counter() - t0}))
+else:
+    steps = [0]
+    def count(t, recorder):
+        steps[0] += 1
+        if steps[0] == 1:
+            first[0] = time.perf_counter()
+        return True
+    first = [None]
+    t0 = time.perf_counter()
+    res = simulate_fmu(fmu, stop_time=t_end, step_size=h, output_interval=h, input=signal,
+                       start_values=start, step_finished=count)
+    t1 = time.perf_counter()
+    print(json.dumps({"wall": t1 - t0, "stepping": t1 - first[0], "steps": steps[0],
+                      "columns": len(res.dtype.names) - 1, "rows": len(res)}))
 sys.stdout.flush()
-import os
 os._exit(0)          # skip interpreter teardown with the pythonfmu binary loaded
 """
 
 
-def build(dest: Path) -> Path:
-    spec = importlib.util.spec_from_file_location("build_fmu_script", ROOT / "build_fmu.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    if script.main(["--only", "TruckCrane", "--dest", str(dest)]) != 0:
-        raise SystemExit("building the TruckCrane FMU failed")
-    return dest / "TruckCrane.fmu"
+def build(dest: Path) -> tuple[Path, Path]:
+    """TruckCrane.fmu (build_fmu.py) and NullCrane.fmu, each built in its own process
+    (building imports the slave, which swaps the project modules for staged copies)."""
+    for code in (f"import runpy, sys; sys.argv = ['build_fmu.py', '--only', 'TruckCrane', '--dest', {str(dest)!r}];"
+                 f" runpy.run_path({str(ROOT / 'build_fmu.py')!r}, run_name='__main__')",
+                 f"import sys; sys.path.insert(0, {str(ROOT / 'fmu_src')!r});"
+                 "from crane_fmi.builder import build_fmu;"
+                 f"build_fmu({str(ROOT / 'bench' / 'null_crane_slave.py')!r}, {str(dest)!r}, quiet=True,"
+                 f" project_files=[{str(ROOT / 'fmu_src' / 'crane_fmi')!r}, {str(ROOT / 'fmu_src' / 'truck_crane')!r}])"):
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        if res.returncode != 0:
+            raise SystemExit(f"building an FMU failed:\n{res.stderr[-2000:]}")
+    return dest / "TruckCrane.fmu", dest / "NullCrane.fmu"
 
 
 def bundled_library(fmu: Path) -> str:
@@ -58,23 +97,58 @@ def bundled_library(fmu: Path) -> str:
     return ", ".join(Path(n).name for n in libs) or "none (Python kernels)"
 
 
+def child(fmu: Path, duration: float, h: float, what: str, env: dict | None = None) -> dict:
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(fmu), str(duration), str(h), what],
+                         capture_output=True, text=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1",
+                                                              **(env or {})})
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+    if out.returncode != 0 or not lines:
+        raise RuntimeError(out.stderr.strip()[-800:])
+    return json.loads(lines[-1])
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run")
-    ap.add_argument("--fmu", help="an already built TruckCrane.fmu")
+    ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
+    ap.add_argument("--fmu", help="an already built TruckCrane.fmu (NullCrane is built anyway)")
+    ap.add_argument("--no-python", action="store_true", help="skip the pure-Python kernel runs")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
-        fmu = Path(args.fmu) if args.fmu else build(Path(tmp))
-        print(f"# {fmu.name}: bundled native library: {bundled_library(fmu)}")
-        print(f"{'h':>8s} {'RTF':>8s} {'wall [s]':>9s}")
-        for h in (0.01, 0.001):
-            out = subprocess.run([sys.executable, "-c", _CHILD, str(fmu), str(args.duration), str(h)],
-                                 capture_output=True, text=True)
-            if out.returncode != 0 or not out.stdout.strip():
-                print(f"{h:8.3f}  failed: {out.stderr.strip()[-500:]}")
-                continue
-            r = json.loads(out.stdout.strip().splitlines()[-1])
-            print(f"{h:8.3f} {args.duration / r['wall']:8.2f} {r['wall']:9.2f}")
+        crane, null = build(Path(tmp))
+        if args.fmu:
+            crane = Path(args.fmu)
+        print(f"# machine: {machine()}")
+        print(f"# {crane.name}: bundled native library: {bundled_library(crane)}")
+        print(f"# scenario: Table 1 case 1 lift, {args.duration:g} s, fmpy.simulate_fmu, "
+              "input table, all outputs recorded")
+        runs = [("TruckCrane native", crane, {}), ("NullCrane (no physics)", null, {})]
+        if not args.no_python:
+            runs.insert(1, ("TruckCrane python", crane, {"TRUCK_CRANE_BACKEND": "python"}))
+        print(f"{'FMU':24s} {'h [s]':>6s} {'RTF':>7s} {'RTF excl.':>9s} {'us/step':>8s} "
+              f"{'wall [s]':>8s} {'start-up':>8s} {'outputs':>7s}")
+        print(f"{'':24s} {'':6s} {'':7s} {'start-up':>9s} {'':8s} {'':8s} {'[s]':>8s}")
+        for label, fmu, env in runs:
+            startup = child(fmu, args.duration, 0.01, "startup", env)["startup"]
+            for h in (0.01, 0.001):
+                try:
+                    r = child(fmu, args.duration, h, "run", env)
+                except RuntimeError as exc:
+                    print(f"{label:24s} {h:6.3f}  failed: {exc}")
+                    continue
+                per_step = r["stepping"] / max(r["steps"] - 1, 1)
+                print(f"{label:24s} {h:6.3f} {args.duration / r['wall']:7.1f} "
+                      f"{h / per_step:9.1f} {per_step * 1e6:8.1f} {r['wall']:8.2f} "
+                      f"{startup:8.3f} {r['columns']:7d}")
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ Python module is the reference and the portable fallback.
 from __future__ import annotations
 
 import logging
+import os
 import types
 
 log = logging.getLogger(__name__)
@@ -20,7 +21,13 @@ def load_kernels(backend: str = "auto"):
     backend : {"auto", "native", "python"}
         ``auto`` uses the compiled library when one matching this platform and the
         generated source exists and falls back, with a logged notice, to Python.
+        The environment variable ``TRUCK_CRANE_BACKEND`` (``native`` or ``python``)
+        overrides ``auto``: the way to choose the kernels inside an FMU.
     """
+    if backend == "auto":
+        backend = os.environ.get("TRUCK_CRANE_BACKEND", "auto") or "auto"
+        if backend not in ("auto", "native", "python"):
+            raise ValueError(f"TRUCK_CRANE_BACKEND = {backend!r} is not one of 'auto', 'native', 'python'")
     if backend not in ("auto", "native", "python"):
         raise ValueError(f"backend = {backend!r} is not one of 'auto', 'native', 'python'")
     if backend in ("auto", "native"):
