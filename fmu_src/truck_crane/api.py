@@ -108,7 +108,7 @@ def run_scenario(scenario: Scenario, backend: str = "auto", progress=None, on_ro
         sim.set_inputs(u)
 
     apply(0.0)
-    view[0, 0], view[0, 1:] = 0.0, sim.outputs()
+    view[0, 0], view[0, 1:] = 0.0, sim.outputs(copy=False)
     if on_row is not None:
         on_row(view[0])
     bar = progress(total=n) if progress else None
@@ -117,7 +117,7 @@ def run_scenario(scenario: Scenario, backend: str = "auto", progress=None, on_ro
         apply(t)
         sim.step(h)
         sim.t = (k + 1) * h          # exact grid t_k = k h
-        view[k + 1, 0], view[k + 1, 1:] = (k + 1) * h, sim.outputs()
+        view[k + 1, 0], view[k + 1, 1:] = (k + 1) * h, sim.outputs(copy=False)   # copied into the row
         if on_row is not None:
             on_row(view[k + 1])
         if bar is not None:
