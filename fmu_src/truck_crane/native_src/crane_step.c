@@ -21,6 +21,7 @@ void crane_generators(const double *q, const double *qd, const double *p, double
 void crane_potential(const double *q, const double *p, double *V, double *dV);
 void crane_dissipation(const double *q, const double *qd, const double *p, double *Phi, double *dPhi);
 void crane_cylinder(const double *q, const double *p, double *lc, double *dlc, double *ddlc);
+extern const int crane_generators_J_rowptr[], crane_generators_J_col[];  /* J's nonzeros, by row */
 
 int crane_step_abi(void) { return CRANE_STEP_ABI; }
 int crane_model_size(void) { return (int)sizeof(crane_model); }
@@ -206,53 +207,65 @@ static double dot(int n, const double *a, const double *b)
 }
 
 /* M = M_chassis + sum_ab W_ab J_a^T J_b and h = sum_ab W_ab J_a^T gamma_b.
- * Point generators (a row of W with only its diagonal) add m J_a^T J_a directly; the
- * rigid upper structure (its generators couple through W) goes through W J. Rows are
- * updated whole (length NQ, vectorizable); each entry sums in the same order whatever
- * the vector width, so the result does not depend on the instruction set. */
+ * WJ = W J first: point generators (a row of W with only its diagonal) scale their own
+ * J, the rigid upper structure's generators couple through W. Then M gets, for every
+ * structural nonzero J[k][i] (the generated compressed-row pattern), the row J[k][i] WJ[k]
+ * (length NQ, vectorizable); each entry sums in the same order whatever the vector
+ * width, so the result does not depend on the instruction set. */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
 __attribute__((target_clones("avx2", "default")))
 #endif
 static void assemble_mass(const double *W, const double *M_chassis, const double *J,
                           const double *gam, double *M, double *h)
 {
-    double WJ[3 * NQ];
-    int a, b, c, i, j;
-    memcpy(M, M_chassis, NQ * NQ * sizeof(double));
-    memset(h, 0, NQ * sizeof(double));
+    /* rows padded to NP = 20 doubles: whole 4-wide vectors, no remainder loop */
+    enum { NP = 20 };
+    double WJ[3 * NG][NP] __attribute__((aligned(32)));
+    double Mp[NQ][NP] __attribute__((aligned(32)));
+    int a, b, c, i, j, k, t;
+    memset(WJ, 0, sizeof WJ);
     for (a = 0; a < NG; a++) {
         const double *Ja = J + a * NJ;
         int coupled = 0;
         for (b = 0; b < NG; b++)
             coupled |= b != a && W[a * NG + b] != 0.0;
-        if (coupled) {
-            memset(WJ, 0, sizeof WJ);
-            for (b = 0; b < NG; b++) {
-                const double w = W[a * NG + b];
-                if (w != 0.0)
-                    for (j = 0; j < NJ; j++)
-                        WJ[j] += w * J[b * NJ + j];
-            }
-        } else {
-            const double w = W[a * NG + a];
-            if (w == 0.0)
-                continue;
-            for (j = 0; j < NJ; j++)
-                WJ[j] = w * Ja[j];
-        }
         for (c = 0; c < 3; c++) {
-            const double *Jk = Ja + c * NQ, *Wk = WJ + c * NQ;
-            for (i = 0; i < NQ; i++) {
-                const double jki = Jk[i];
-                double *Mi = M + i * NQ;
-                if (jki == 0.0)
-                    continue;
+            double *row = WJ[3 * a + c];
+            if (coupled) {
+                for (b = 0; b < NG; b++) {
+                    const double w = W[a * NG + b];
+                    if (w != 0.0)
+                        for (j = 0; j < NQ; j++)
+                            row[j] += w * J[b * NJ + c * NQ + j];
+                }
+            } else {
+                const double w = W[a * NG + a];
                 for (j = 0; j < NQ; j++)
-                    Mi[j] += jki * Wk[j];
+                    row[j] = w * Ja[c * NQ + j];
             }
-            for (j = 0; j < NQ; j++)
-                h[j] += Wk[j] * gam[3 * a + c];
         }
+    }
+    for (i = 0; i < NQ; i++) {
+        memcpy(Mp[i], M_chassis + i * NQ, NQ * sizeof(double));
+        Mp[i][NQ] = Mp[i][NQ + 1] = 0.0;
+    }
+    for (k = 0; k < 3 * NG; k++) {
+        const double *Jk = J + k * NQ, *Wk = WJ[k];
+        for (t = crane_generators_J_rowptr[k]; t < crane_generators_J_rowptr[k + 1]; t++) {
+            const int col = crane_generators_J_col[t];
+            const double jki = Jk[col];
+            double *Mi = Mp[col];
+            for (j = 0; j < NP; j++)
+                Mi[j] += jki * Wk[j];
+        }
+    }
+    for (i = 0; i < NQ; i++)
+        memcpy(M + i * NQ, Mp[i], NQ * sizeof(double));
+    memset(h, 0, NQ * sizeof(double));
+    for (k = 0; k < 3 * NG; k++) {
+        const double g = gam[k], *Wk = WJ[k];
+        for (j = 0; j < NQ; j++)
+            h[j] += Wk[j] * g;
     }
 }
 
