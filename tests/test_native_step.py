@@ -200,3 +200,33 @@ def test_table1_trajectory_matches_python(case, extra):
     scale = np.maximum(np.max(np.abs(ref), axis=0), 1e-12)
     err = np.max(np.abs(nat - ref), axis=0) / scale
     assert np.max(err) < RTOL_TRAJ, (int(np.argmax(err)), float(np.max(err)))
+
+
+@pytest.mark.parametrize("mode", ["case1_elastic", "tyres_force_travel", "rigid_rope"])
+def test_frame_mass_assembly_equals_the_generic_sum(mode):
+    """crane_step.c assembles M and h through the upper frame (rigid-body form); the
+    Python model sums W_ab J_a^T J_b over all generators. Same matrices to rounding."""
+    model = CraneModel(MODES[mode], backend="native")
+    stepper = NativeStepper(model)
+    x0, _ = initial_state(model)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        x = x0.copy()
+        x[:18] += 0.02 * rng.normal(size=18)
+        x[18:36] = 0.3 * rng.normal(size=18)
+        x[12], x[15] = 0.3 + rng.random(), 9.0 + 6.0 * rng.random()
+        u = perturbed_inputs(rng)
+        _, d_c = stepper.evaluate(x, u, diagnostics=True)
+        _, d_p = model.evaluate(x, u, diagnostics=True)
+        assert np.max(np.abs(d_c["M"] - d_p["M"])) < 1e-13 * np.max(np.abs(d_p["M"]))
+        assert np.array_equal(d_c["M"], d_c["M"].T)
+        assert np.max(np.abs(d_c["h"] - d_p["h"])) < 1e-13 * np.max(np.abs(d_p["h"]))
+
+
+def test_stepper_refuses_a_generator_layout_it_was_not_written_for():
+    model = CraneModel({}, backend="native")
+    model.W = model.W.copy()
+    model.W[5, 6] = model.W[6, 5] = 1.0          # couple two boom points
+    with pytest.raises(OSError, match="rigid upper block"):
+        NativeStepper(model)
+    assert CraneSimulator()._stepper is not None

@@ -463,6 +463,32 @@ class _AdvanceInfo(ctypes.Structure):
     _fields_ = [("lift", ctypes.c_double), ("index", ctypes.c_int), ("n_sub", ctypes.c_int)]
 
 
+# generator layout assemble_mass_frame() (crane_step.c) is written for
+_FRAME_COLS = (0, 1, 2, 3, 4, 5, 6, 11, 14, 16, 17)     # move the upper frame (o, R)
+_BOOM_COLS = (7, 8, 12, 15)                              # move boom points within it
+
+
+def _check_frame_layout(model) -> None:
+    """OSError unless generators and W have the layout the C mass assembly assumes:
+    0 origin, 1..3 axes, 4..13 boom points and tip moving only with the frame and boom
+    coordinates, 14 the load; W the rigid upper block plus point masses."""
+    from . import model as M
+    if (M.N_GEN, M.G_ORIGIN, M.G_TIP, M.G_LOAD) != (15, 0, 13, 14):
+        raise OSError("the native mass assembly was written for another generator layout")
+    W = np.asarray(model.W)
+    if np.any(W[:4, 4:]) or np.any(W[4:, 4:] - np.diag(np.diag(W[4:, 4:]))):
+        raise OSError("the native mass assembly expects W = rigid upper block + point masses")
+    rng = np.random.default_rng(0)
+    q = 0.1 * rng.standard_normal(M.N_Q)
+    q[12], q[13], q[15] = 0.8, 5.0, max(float(model.par["boom.length_start"]), 1.0)
+    _, J, _ = model.eom.generators(q, rng.standard_normal(M.N_Q), model.p)
+    other = [c for c in range(M.N_Q) if c not in _FRAME_COLS]
+    loose = [c for c in other if c not in _BOOM_COLS]
+    if np.any(J[:4][:, :, other]) or np.any(J[4:14][:, :, loose]):
+        raise OSError("the native mass assembly expects the upper frame and boom coordinates "
+                      f"{_FRAME_COLS} / {_BOOM_COLS}")
+
+
 class NativeStepper:
     """One communication step of a :class:`~truck_crane.model.CraneModel` in one C call.
 
@@ -499,6 +525,7 @@ class NativeStepper:
             raise OSError("the native step was written for other model dimensions")
         if (M.I_LU, M.I_VW, M.I_ED, M.I_EI) != (36, 37, 38, 39):
             raise OSError("the native step was written for another state layout")
+        _check_frame_layout(model)
         v = model.par
         # arrays the struct points to: keep references on self
         self._p = np.array(model.p, dtype=np.float64, order="C")        # copies: a snapshot

@@ -31,7 +31,7 @@ def build_kernels() -> list[Kernel]:
     kin = Kernel("generators", [("q", q), ("qd", qd), ("p", p)],
                  [("r", (n, 3), r), ("J", (n, 3, 18), J), ("gam", (n, 3), gam)],
                  doc="Generator positions r (n,3), Jacobians J (n,3,18), gamma = dJ/dt qd (n,3).",
-                 intermediates=frame, patterns=("J",))
+                 intermediates=frame)
     V = energies.potential_energy()
     pot = Kernel("potential", [("q", q), ("p", p)],
                  [("V", (1,), [V]), ("dV", (18,), [sp.diff(V, x) for x in q])],
