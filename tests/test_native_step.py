@@ -230,3 +230,32 @@ def test_stepper_refuses_a_generator_layout_it_was_not_written_for():
     with pytest.raises(OSError, match="rigid upper block"):
         NativeStepper(model)
     assert CraneSimulator()._stepper is not None
+
+
+def test_first_stage_reuse_is_exact_and_used_when_state_and_inputs_repeat():
+    """advance() takes the outputs' evaluation at the new state as the next step's first
+    RK4 stage when x and u are bit-identical: same trajectory as plain RK4 steps, one
+    evaluation fewer per step; a changed input or a restored state is not reused."""
+    params = MODES["case1_elastic"]
+    sim, ref = CraneSimulator(params), CraneSimulator(params)
+    sim.initialize()
+    ref.initialize()
+    stepper = ref._stepper
+    x, u = ref.x.copy(), ref.inputs.copy()
+    reused = []
+    for k in range(120):
+        if k == 40:
+            sim.set_input("hoist.speed_cmd", 0.25)
+            u[HOIST] = 0.25
+        if k == 80:                                  # restore an earlier state
+            state = sim.get_state()
+            sim.set_state(state)
+            sim.x = sim.x.copy()
+            sim.x[18 + 9] += 1e-3
+            x = sim.x.copy()
+        sim.step(0.01)
+        reused.append(sim._stepper.info.reused)
+        x = stepper.step(x, u, 0.01, sim.sub_step)
+        assert np.array_equal(sim.x, x), k
+    assert reused[0] == 0 and reused[40] == 0 and reused[80] == 0
+    assert sum(reused) == 117

@@ -404,7 +404,7 @@ def _check_layout(layout) -> None:
 
 # ---- the whole communication step in C ----------------------------------------------
 _NQ, _NX, _NU, _NOUT = 18, 40, 14, 73
-_ABI = 6                    # CRANE_STEP_ABI of native_src/crane_step.h
+_ABI = 7                    # CRANE_STEP_ABI of native_src/crane_step.h
 #: crane_advance result codes (crane_step.h): < 0 failed step, >= 0 success flags
 ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT = -1, -2, -3
 ADVANCE_TIPPED, ADVANCE_OUTPUTS_NAN = 1, 2
@@ -460,7 +460,10 @@ class _CraneDiag(ctypes.Structure):
 class _AdvanceInfo(ctypes.Structure):
     """ctypes twin of ``struct crane_advance_info``."""
 
-    _fields_ = [("lift", ctypes.c_double), ("index", ctypes.c_int), ("n_sub", ctypes.c_int)]
+    _fields_ = [("lift", ctypes.c_double), ("index", ctypes.c_int), ("n_sub", ctypes.c_int),
+                ("reuse_valid", ctypes.c_int), ("reused", ctypes.c_int),
+                ("reuse_x", ctypes.c_double * _NX), ("reuse_u", ctypes.c_double * _NU),
+                ("reuse_xdot", ctypes.c_double * _NX)]
 
 
 # generator layout assemble_mass_frame() (crane_step.c) is written for

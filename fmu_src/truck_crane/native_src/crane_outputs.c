@@ -34,15 +34,18 @@ static double min4_nan(const double *s)
 
 static double flag(int b) { return b ? 1.0 : 0.0; }
 
-int crane_outputs(const crane_model *m, const double *x, const double *u, int tipped, double *o)
+/* crane_outputs, also returning the evaluation x' = f(x, u) it comes from and whether
+ * its mass matrix was singular. */
+static int outputs_and_rhs(const crane_model *m, const double *x, const double *u, int tipped,
+                           double *o, double *xdot, int *singular)
 {
     const double *q = x, *qd = x + NQ;
     const double *r_load, *r_tip;
-    double xdot[CRANE_NX], s_min;
+    double s_min;
     crane_diag d;
     int i;
 
-    crane_evaluate(m, x, u, xdot, &d);   /* singular M: NaN drive forces, caught below */
+    *singular = crane_evaluate(m, x, u, xdot, &d);   /* singular M: NaN drive forces, caught below */
     r_load = d.r + 3 * 14;                /* generator 14: load centre (as simulator.py) */
     r_tip = d.r + 3 * 13;                 /* generator 13: boom tip */
     memcpy(o, q, NQ * sizeof(double));                   /* q[0..17] */
@@ -85,15 +88,26 @@ int crane_outputs(const crane_model *m, const double *x, const double *u, int ti
     return 1;
 }
 
+int crane_outputs(const crane_model *m, const double *x, const double *u, int tipped, double *o)
+{
+    double xdot[CRANE_NX];
+    int singular;
+    return outputs_and_rhs(m, x, u, tipped, o, xdot, &singular);
+}
+
 int crane_advance(const crane_model *m, double *x, const double *u, double h, double sub_step,
                   int tipped, double *o, crane_advance_info *info)
 {
     double xn[CRANE_NX], q_min;
     int i, n, i_min;
     crane_advance_info scratch;
+    int finite, singular;
 
-    if (info == NULL)
+    if (info == NULL) {
         info = &scratch;
+        scratch.reuse_valid = 0;
+    }
+    info->reused = 0;
     info->lift = 0.0;
     info->index = -1;
     info->n_sub = 0;
@@ -103,7 +117,9 @@ int crane_advance(const crane_model *m, double *x, const double *u, double h, do
             return CRANE_ADVANCE_BAD_INPUT;
         }
     }
-    n = crane_step(m, x, u, h, sub_step, xn);
+    info->reused = info->reuse_valid && memcmp(info->reuse_x, x, sizeof info->reuse_x) == 0
+                   && memcmp(info->reuse_u, u, sizeof info->reuse_u) == 0;
+    n = crane_step_from(m, x, u, h, sub_step, info->reused ? info->reuse_xdot : NULL, xn);
     info->n_sub = n;
     for (i = 0; i < CRANE_NX; i++)
         if (!isfinite(xn[i]))
@@ -131,6 +147,9 @@ int crane_advance(const crane_model *m, double *x, const double *u, double h, do
             }
         }
     }
-    return (tipped ? CRANE_ADVANCE_TIPPED : 0)
-        | (crane_outputs(m, x, u, tipped, o) ? 0 : CRANE_ADVANCE_OUTPUTS_NAN);
+    finite = outputs_and_rhs(m, x, u, tipped, o, info->reuse_xdot, &singular);
+    info->reuse_valid = !singular;
+    memcpy(info->reuse_x, x, sizeof info->reuse_x);
+    memcpy(info->reuse_u, u, sizeof info->reuse_u);
+    return (tipped ? CRANE_ADVANCE_TIPPED : 0) | (finite ? 0 : CRANE_ADVANCE_OUTPUTS_NAN);
 }

@@ -580,13 +580,23 @@ int crane_rhs(const crane_model *m, const double *x, const double *u, double *xd
 int crane_step(const crane_model *m, const double *x, const double *u, double h, double sub_step,
                double *x_new)
 {
+    return crane_step_from(m, x, u, h, sub_step, NULL, x_new);
+}
+
+/* crane_step with the first stage k1 = f(x, u) given (NULL: evaluated here). */
+int crane_step_from(const crane_model *m, const double *x, const double *u, double h,
+                    double sub_step, const double *k1_given, double *x_new)
+{
     double xs[NX], xt[NX], k1[NX], k2[NX], k3[NX], k4[NX];
     double nd = ceil(h / (sub_step > 0.0 ? sub_step : m->max_step) - 1e-9);
     int n = nd > 1.0 ? (int)nd : 1, s, i, bad = 0;
     const double dt = h / n;
     memcpy(xs, x, sizeof xs);
     for (s = 0; s < n; s++) {
-        bad |= crane_rhs(m, xs, u, k1);
+        if (s == 0 && k1_given != NULL)
+            memcpy(k1, k1_given, sizeof k1);
+        else
+            bad |= crane_rhs(m, xs, u, k1);
         for (i = 0; i < NX; i++) xt[i] = xs[i] + 0.5 * dt * k1[i];
         bad |= crane_rhs(m, xt, u, k2);
         for (i = 0; i < NX; i++) xt[i] = xs[i] + 0.5 * dt * k2[i];

@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 6
+#define CRANE_STEP_ABI 7
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -91,6 +91,10 @@ int crane_diag_size(void);
 int crane_step(const crane_model *m, const double *x, const double *u, double h, double sub_step,
                double *x_new);
 
+/* crane_step with its first RK4 stage k1 = f(x, u) given (k1 may be NULL). */
+int crane_step_from(const crane_model *m, const double *x, const double *u, double h,
+                    double sub_step, const double *k1, double *x_new);
+
 /* ---- crane_outputs.c ---------------------------------------------------------------- */
 
 /* The output vector o[CRANE_NOUT] of CraneSimulator._compute_outputs at state x with
@@ -111,6 +115,12 @@ typedef struct crane_advance_info {
     double lift;               /* largest support lift -min(q0..q3) of the new state */
     int index;                 /* see the result codes */
     int n_sub;                 /* RK4 sub-steps taken */
+    /* First stage same as last: the outputs evaluate x' = f(x, u) at the new state;
+     * the next advance() takes it as its first RK4 stage if its x and u are the same
+     * bits (then the result is identical, one evaluation cheaper). Zero = empty. */
+    int reuse_valid;           /* reuse_* hold a non-singular evaluation */
+    int reused;                /* this advance() took its first stage from the cache */
+    double reuse_x[CRANE_NX], reuse_u[CRANE_NU], reuse_xdot[CRANE_NX];
 } crane_advance_info;
 int crane_advance_info_size(void);
 
