@@ -7,7 +7,10 @@ Usage::
 Prints microseconds per RHS evaluation for
   * python:         CraneModel.evaluate on the pure-Python generated kernels,
   * python+native:  CraneModel.evaluate (numpy) on the compiled kernels,
-  * native:         NativeStepper.rhs, the whole evaluate in C,
+  * native:         NativeStepper.rhs, the whole evaluate in C, one ctypes call each,
+  * native, in C:   the same evaluation inside one C call (NativeStepper.step over 1 s
+                    in RK4 sub-steps of 0.1 ms: 40,000 evaluations), without the
+                    ctypes call's own cost,
 and the real-time factor RTF = simulated time / wall-clock time (> 1 is faster than
 real time) of a Table 1 hoisting run (hoist 0.25 m/s from t = 0.5 s) for 10 ms and 1 ms
 communication steps, each step including the simulator's output vector:
@@ -83,6 +86,8 @@ def main(argv=None) -> None:
     for name, f in rows:
         reps = max(10, args.repeat // 10) if name == "python" else args.repeat
         print(f"  {name:<14s} {per_call_us(f, reps):10.1f}")
+    in_c = per_call_us(lambda: stepper.step(x, u, 1.0, 1e-4), 1) / 40000
+    print(f"  {'native, in C':<14s} {in_c:10.2f}")
     print(f"real-time factor, Table 1 case {args.case}, {args.duration:g} s simulated "
           "(simulated time / wall time)")
     print(f"  {'path':<14s} {'h = 10 ms':>10s} {'h = 1 ms':>10s}")
