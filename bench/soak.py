@@ -1,17 +1,24 @@
-"""Soak run: one simulated hour of cyclic crane work through CraneSimulator.
+"""Soak run: one simulated hour of cyclic crane work through CraneSimulator or the FMU.
 
 Prints the energy-balance drift (relative to the work put in), the wall time, the
 real-time factor and the resident memory every simulated 10 minutes.
-    python bench/soak.py [--hours 1.0] [--step 0.01]
+    python bench/soak.py [--hours 1.0] [--step 0.01] [--fmu dist/TruckCrane.fmu]
+
+With --fmu the TruckCrane FMU runs under fmpy's FMU2Slave as a master drives it:
+setReal of the commands, doStep, getReal of every Real output and getBoolean of every
+Boolean output each step (read, not stored, so the host's memory stays out of it).
 """
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import resource
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "fmu_src"))
 
@@ -38,12 +45,55 @@ def rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+class FmuSimulator:
+    """The few CraneSimulator calls soak() uses, on the TruckCrane FMU (fmpy FMU2Slave)."""
+
+    def __init__(self, fmu: str, parameters: dict):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+        md = read_model_description(fmu)
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.reals = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        self.bools = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Boolean"]
+        pos = {v.valueReference: i for i, v in enumerate(
+            [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+            + [v for v in md.modelVariables if v.causality == "output" and v.type == "Boolean"])}
+        names = [v.name for v in md.modelVariables if v.causality == "output"]
+        by_name = {v.name: v.valueReference for v in md.modelVariables}
+        self._order = np.array([pos[by_name[n]] for n in names if n in by_name])
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu),
+                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName="soak")
+        self.slave.instantiate()
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        for name, value in parameters.items():
+            self.slave.setReal([self.vr[name]], [value])
+        self.slave.exitInitializationMode()
+        self.t = 0.0
+        self.model = type("M", (), {"eom": type("E", (), {"name": f"FMU {Path(fmu).name}"})})
+
+    def initialize(self):
+        pass
+
+    def set_input(self, name, value):
+        self.slave.setReal([self.vr[name]], [value])
+
+    def step(self, h):
+        self.slave.doStep(self.t, h)
+        self.t += h
+
+    def outputs(self):
+        values = self.slave.getReal(self.reals) + [float(b) for b in self.slave.getBoolean(self.bools)]
+        return np.asarray(values)[self._order]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--step", type=float, default=0.01)
+    ap.add_argument("--fmu", help="run the TruckCrane FMU (fmpy FMU2Slave) instead of CraneSimulator")
     a = ap.parse_args()
-    sim = CraneSimulator({"load.mass": 3000.0})
+    sim = FmuSimulator(a.fmu, {"load.mass": 3000.0}) if a.fmu else CraneSimulator({"load.mass": 3000.0})
     sim.initialize()
     o = sim.outputs()
     e0 = o[OI["energy.kinetic"]] + o[OI["energy.potential"]]
@@ -68,6 +118,9 @@ def main() -> None:
                   f"min support {o[OI['stability.min_support_force']]:.0f} N  RSS {rss_mb():.1f} MB",
                   flush=True)
     assert math.isfinite(worst)
+    if a.fmu:
+        sys.stdout.flush()
+        os._exit(0)          # pythonfmu binaries must not be unloaded at interpreter exit
 
 
 if __name__ == "__main__":
