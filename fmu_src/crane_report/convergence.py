@@ -56,16 +56,22 @@ def section_convergence(ctx: Context) -> Section:
     cols1, rows1, dev1 = _study(ctx, 1, d3, (), (0.005, 0.0025) if ctx.short else MAX_STEPS)
     numbers = {"case3": {c[0]: {"sub_step": c[1], "peaks": c[2]} for c in cols3}, "case3_dev": dev3,
                "case1": {c[0]: {"sub_step": c[1], "peaks": c[2]} for c in cols1}, "case1_dev": dev1}
-    stab = min(c[1] for c in cols3[:len(MAX_STEPS)])
+    subs3 = [c[1] for c in cols3[:len(MAX_STEPS)]]
+    if len(set(round(h, 12) for h in subs3)) == 1:
+        case3_note = (f"with the load on its ground contact the stability bound is {subs3[0] * 1e3:.3g} ms, "
+                      "below every requested `solver.max_step`, so all four requested steps run at the "
+                      "same sub-step and give identical peaks. To show convergence nonetheless, the run "
+                      "is repeated with the sub-step forced below the bound")
+    else:
+        case3_note = ("the load rests on its ground contact and the rope is slack at the start; the "
+                      "requested `solver.max_step` is the active limit here too. The finest column "
+                      "forces the sub-step below every requested one")
     md = f"""Peaks (largest absolute value over the run) of key outputs against the sub-step.
 The simulator uses RK4 sub-steps of min(`solver.max_step`, 0.8 h_RK4), with h_RK4 the
 largest step for which every eigenvalue of the linearized first-order system at the
 start lies in RK4's stability region.
 
-**Table 1 case 3** (slack rope; {d3:g} s): with the load on its ground contact the
-stability bound is {stab * 1e3:.3g} ms, below every requested `solver.max_step`, so all
-four requested steps run at the same sub-step and give identical peaks. To show
-convergence nonetheless, the run is repeated with the sub-step forced below the bound
+**Table 1 case 3** (slack rope; {d3:g} s): {case3_note}
 (`crane_report.context.run_with_sub_step`){' — full report only' if ctx.short else ''}.
 
 {md_table(["output"] + [c[0] for c in cols3], rows3)}
