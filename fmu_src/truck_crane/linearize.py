@@ -49,17 +49,19 @@ def dominant_mode(model: CraneModel, x0: np.ndarray, coordinate: int, coords=Non
     return float(w[int(np.argmax(share))])
 
 
-def first_order_eigenvalues(model: CraneModel, x0: np.ndarray, h: float = 1e-7) -> np.ndarray:
+def first_order_eigenvalues(model: CraneModel, x0: np.ndarray, h: float = 1e-7, rhs=None) -> np.ndarray:
     """Eigenvalues of the linearized first-order system about x0 [1/s] (free coordinates).
 
-    Stiff damping (Rayleigh) and contact springs both enter.
+    Stiff damping (Rayleigh) and contact springs both enter. ``rhs(x, u)`` replaces
+    ``model.evaluate`` (e.g. the native stepper's, the same equations).
     """
     coords = model.drives.free
     n = len(coords)
     u = np.zeros(14)
+    rhs = rhs or model.evaluate
 
     def qdd(x):
-        return model.evaluate(x, u)[N_Q:2 * N_Q][coords]
+        return rhs(x, u)[N_Q:2 * N_Q][coords]
 
     A = np.zeros((2 * n, 2 * n))
     A[:n, n:] = np.eye(n)
@@ -85,14 +87,30 @@ def rk4_amplification(z):
 def rk4_step_limit(eigenvalues) -> float:
     """Largest step h for which RK4 amplifies no mode more than the exact solution does
     (|R(h lambda)| <= max(1, |exp(h lambda)|)), i.e. every eigenvalue lies inside RK4's
-    stability region; the boundary is found on a grid of 4,000 steps per eigenvalue
-    (relative resolution 1e-3). Infinite if no eigenvalue limits the step."""
+    stability region. The first crossing of the boundary along each eigenvalue's ray is
+    bracketed on a grid of h |lambda| (step 0.01, up to 4: the region ends below 3) and
+    refined by bisection to 1e-9. Infinite if no eigenvalue limits the step."""
     lam = np.asarray(eigenvalues, dtype=complex)
     lam = lam[np.abs(lam) > 0]
     if lam.size == 0:
         return math.inf
-    t = np.linspace(1e-3, 4.0, 4000)                  # h |lambda|: RK4's region ends below 3
-    z = t[None, :] * (lam / np.abs(lam))[:, None]
-    bad = np.abs(rk4_amplification(z)) > np.maximum(1.0, np.abs(np.exp(z))) + 1e-12
-    limits = [t[np.argmax(row)] / a for row, a in zip(bad, np.abs(lam)) if row.any()]
-    return float(min(limits)) if limits else math.inf
+    ray = lam / np.abs(lam)
+
+    def outside(t, ray):
+        z = t * ray
+        return np.abs(rk4_amplification(z)) > np.maximum(1.0, np.abs(np.exp(z))) + 1e-12
+
+    t = np.linspace(0.01, 4.0, 400)
+    bad = outside(t[None, :], ray[:, None])
+    limiting = bad.any(axis=1)
+    if not limiting.any():
+        return math.inf
+    first = np.argmax(bad[limiting], axis=1)
+    hi = t[first]
+    lo = np.where(first > 0, t[np.maximum(first - 1, 0)], 0.0)
+    ray = ray[limiting]
+    for _ in range(40):                              # bracket 0.01 -> 1e-14
+        mid = 0.5 * (lo + hi)
+        out = outside(mid, ray)
+        hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
+    return float(np.min(lo / np.abs(lam[limiting])))

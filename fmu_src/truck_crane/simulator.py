@@ -53,9 +53,12 @@ class CraneSimulator:
     def initialize(self, t0: float = 0.0) -> None:
         """Static equilibrium start (eq. 13); in force hoist mode the hoist.force input
         is set to the static rope force unless the caller sets it afterwards."""
-        self.x, u0 = initial_state(self.model)
+        # statics and linearization on the native evaluation where there is one (same
+        # equations, about 20 times faster: most of the FMU's initialization time)
+        fast = self._stepper
+        self.x, u0 = initial_state(self.model, fast.evaluate if fast else None)
         # bound the RK4 sub-step by RK4's stability region over all linearized modes
-        limit = rk4_step_limit(first_order_eigenvalues(self.model, self.x))
+        limit = rk4_step_limit(first_order_eigenvalues(self.model, self.x, rhs=fast.rhs if fast else None))
         self.sub_step = min(self.model.par["solver.max_step"], STABILITY_MARGIN * limit)
         if self.model.hoist_mode == 1:
             self.inputs[INPUT_INDEX["hoist.force"]] = u0[6]

@@ -22,12 +22,15 @@ def static_rope_length(model: CraneModel, q13: float, force: float) -> float:
     return (n * n * ea * q13 - force * dead) / (n * n * ea + force * n)
 
 
-def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
+def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndarray]:
     """Static state x0 and the input vector it assumes (hoist force in force mode).
 
     Drive coordinates sit at their start parameters; the elastic coordinates (and the
     sway angles, or the rope length of a grounded load) solve the static equations.
+    ``evaluate`` replaces ``model.evaluate`` (same signature and diagnostics), e.g. the
+    native stepper's: the same equations, faster.
     """
+    evaluate = evaluate or model.evaluate
     v = model.par
     case = int(v["load.lift_case"])
     g = v["environment.gravity"]
@@ -43,7 +46,7 @@ def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
     else:
         rope_force = v["load.initial_rope_force"] if case == 2 else 0.0
         q[13] = v["hoist.rope_length_start"]          # any positive length: only the tip is used
-        _, d = model.evaluate(x, u, diagnostics=True)
+        _, d = evaluate(x, u, diagnostics=True)
         # start inside the contact (static compression), away from the kink of the law
         q[13] = d["r"][13, 2] - model.ground_contact_z \
             + 1.5 * (model.m_hook_load * g - rope_force) / v["load.ground_stiffness"]
@@ -64,7 +67,7 @@ def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
         xv = x.copy()
         xv[unknown] = y
         set_rope(xv)
-        _, d = model.evaluate(xv, u, diagnostics=True)
+        _, d = evaluate(xv, u, diagnostics=True)
         return (d["Q"] - d["h"])[unknown] / model.weight
 
     def jacobian(y, h=1e-7):
@@ -85,7 +88,7 @@ def initial_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
     x[unknown] = sol.x
     set_rope(x)
     if case == 1:
-        _, d = model.evaluate(x, u, diagnostics=True)
+        _, d = evaluate(x, u, diagnostics=True)
         if d["r"][14, 2] < model.ground_contact_z:
             raise ParameterError("hoist.rope_length_start", v["hoist.rope_length_start"], 0.5,
                                  float(v["hoist.rope_length_start"] + d["r"][14, 2] - model.ground_contact_z),
