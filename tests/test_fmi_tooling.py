@@ -1,5 +1,6 @@
 """crane_fmi tooling: variable table, model description, TableSlave semantics through fmpy."""
 import textwrap
+import importlib.util
 import zipfile
 
 import numpy as np
@@ -93,7 +94,16 @@ def test_rebuild_replaces_the_fmu(probe_fmu, tmp_path):
     assert again == probe_fmu and validate_fmu(str(again)) == []
     names = zipfile.ZipFile(again).namelist()
     assert "resources/requirements.txt" in names and "resources/crane_fmi/slave_base.py" in names
-    assert not any("__pycache__" in n for n in names)
+    # bytecode only as built from the archive's own sources: hash-checked pycs, one per
+    # .py (never a host's stale cache); a source that differs from its hash is recompiled
+    zf = zipfile.ZipFile(again)
+    pycs = [n for n in names if "__pycache__" in n]
+    sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
+    assert sorted(importlib.util.source_from_cache(n) for n in pycs) == sorted(sources)
+    for n in pycs:
+        data = zf.read(n)
+        assert data[:4] == importlib.util.MAGIC_NUMBER and int.from_bytes(data[4:8], "little") == 0b11
+        assert data[8:16] == importlib.util.source_hash(zf.read(importlib.util.source_from_cache(n)))
 
 
 def _script_of(fmu, tmp_path):

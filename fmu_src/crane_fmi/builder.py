@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.util
 import inspect
+import py_compile
 import sys
 import tempfile
 import zipfile
@@ -46,6 +47,24 @@ def load_slave_class(slave_script: PathLike) -> type:
 def _ignore_caches(directory, names):
     # caches and hidden files (e.g. a compiler's temporary output being written)
     return [n for n in names if n == "__pycache__" or n.endswith(".pyc") or n.startswith(".")]
+
+
+def _bytecode(entries: dict) -> dict:
+    """Hash-checked .pyc files (this interpreter's version) for the archive's Python
+    sources, so an FMU extracted afresh does not compile them on every instantiation
+    (about 30 ms for TruckCrane). Other Python versions ignore them; a changed source
+    fails the hash check and is compiled as usual."""
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="crane_pyc_") as tmp:
+        for name, data in entries.items():
+            if not (name.startswith("resources/") and name.endswith(".py")):
+                continue
+            src, pyc = Path(tmp) / "source.py", Path(tmp) / "source.pyc"
+            src.write_bytes(data)
+            py_compile.compile(str(src), cfile=str(pyc), dfile=name, doraise=True,
+                               invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+            out[importlib.util.cache_from_source(name)] = pyc.read_bytes()
+    return out
 
 
 def _build_isolated(script: Path, dest_dir: Path, staged) -> Path:
@@ -122,6 +141,7 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
 
     with zipfile.ZipFile(fmu_path) as zf:
         entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    entries.update(_bytecode(entries))
     entries["modelDescription.xml"] = complete_model_description(
         entries["modelDescription.xml"], table,
         description=(slave_class.__doc__ or "").strip().splitlines()[0] if slave_class.__doc__ else None,
