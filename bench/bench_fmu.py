@@ -2,7 +2,7 @@
 
 Usage::
 
-    python bench/bench_fmu.py [--duration 20] [--fmu dist/TruckCrane.fmu] [--no-python]
+    python bench/bench_fmu.py [--duration 20] [--repeat 3] [--fmu dist/TruckCrane.fmu] [--no-python]
 
 Builds TruckCrane.fmu (unless --fmu is given) and NullCrane.fmu (the same interface and
 FMI adapter with no physics, bench/null_crane_slave.py) into a temporary folder. Then,
@@ -18,7 +18,9 @@ input table of all 14 inputs, fmpy's default recording of every output, for 10 m
 
 RTF = simulated time / wall time (> 1 is faster than real time), with and without the
 start-up (extract, instantiate, initialize: static equilibrium included), which is also
-timed on its own. No assertions: the figures depend on the machine.
+timed on its own. Each figure is the best of ``--repeat`` fresh runs (the Python kernel:
+one run), as the machine's other load only ever slows a run down. No assertions: the
+figures depend on the machine.
 """
 from __future__ import annotations
 
@@ -122,6 +124,7 @@ def main(argv=None) -> None:
     ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
     ap.add_argument("--fmu", help="an already built TruckCrane.fmu (NullCrane is built anyway)")
     ap.add_argument("--no-python", action="store_true", help="skip the pure-Python kernel runs")
+    ap.add_argument("--repeat", type=int, default=3, help="fresh runs per figure, best kept (default 3)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         crane, null = build(Path(tmp))
@@ -138,13 +141,16 @@ def main(argv=None) -> None:
               f"{'wall [s]':>8s} {'start-up':>8s} {'outputs':>7s}")
         print(f"{'':24s} {'':6s} {'':7s} {'start-up':>9s} {'':8s} {'':8s} {'[s]':>8s}")
         for label, fmu, env in runs:
-            startup = child(fmu, args.duration, 0.01, "startup", env)["startup"]
+            repeat = 1 if "python" in label else max(args.repeat, 1)
+            startup = min(child(fmu, args.duration, 0.01, "startup", env)["startup"] for _ in range(repeat))
             for h in (0.01, 0.001):
                 try:
-                    r = child(fmu, args.duration, h, "run", env)
+                    rs = [child(fmu, args.duration, h, "run", env) for _ in range(repeat)]
                 except RuntimeError as exc:
                     print(f"{label:24s} {h:6.3f}  failed: {exc}")
                     continue
+                r = {"wall": min(x["wall"] for x in rs), "stepping": min(x["stepping"] for x in rs),
+                     "steps": rs[0]["steps"], "columns": rs[0]["columns"]}
                 per_step = r["stepping"] / max(r["steps"] - 1, 1)
                 print(f"{label:24s} {h:6.3f} {args.duration / r['wall']:7.1f} "
                       f"{h / per_step:9.1f} {per_step * 1e6:8.1f} {r['wall']:8.2f} "
