@@ -259,3 +259,36 @@ def test_first_stage_reuse_is_exact_and_used_when_state_and_inputs_repeat():
         assert np.array_equal(sim.x, x), k
     assert reused[0] == 0 and reused[40] == 0 and reused[80] == 0
     assert sum(reused) == 117
+
+
+def test_python_path_reuses_the_outputs_evaluation_exactly():
+    """The Python path takes the outputs' evaluation as the next first RK4 stage too:
+    same bits as plain RK4 on CraneModel.evaluate."""
+    sim = CraneSimulator(MODES["case1_elastic"], backend="python")
+    sim.initialize()
+    model, x, u = sim.model, sim.x.copy(), sim.inputs.copy()
+    calls = []
+    evaluate = model.evaluate
+
+    def counted(*args, **kw):
+        calls.append(1)
+        return evaluate(*args, **kw)
+    model.evaluate = counted
+    for k in range(12):
+        if k == 5:
+            sim.set_input("hoist.speed_cmd", 0.25)
+            u[HOIST] = 0.25
+        sim.step(0.01)
+        sim.outputs(copy=False)
+        n = max(1, int(np.ceil(0.01 / sim.sub_step - 1e-9)))
+        dt = 0.01 / n
+        for _ in range(n):
+            k1 = evaluate(x, u)
+            k2 = evaluate(x + 0.5 * dt * k1, u)
+            k3 = evaluate(x + 0.5 * dt * k2, u)
+            k4 = evaluate(x + dt * k3, u)
+            x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        assert np.array_equal(sim.x, x), k
+    # 12 steps of n sub-steps (4 evaluations each) and 12 output evaluations, minus the
+    # reused first stages (all but step 0 and the step after the input change)
+    assert len(calls) == 12 * (4 * n + 1) - 10

@@ -48,6 +48,7 @@ class CraneSimulator:
         self.tipped = False
         self._out = None            # outputs at (t, x, inputs), computed on demand
         self._out_finite = True     # native path: crane_outputs' finiteness flag for _out
+        self._reuse = None          # Python path: (x bytes, u bytes, x') of the last outputs
 
     # ---- life cycle --------------------------------------------------------------
     def initialize(self, t0: float = 0.0) -> None:
@@ -88,8 +89,12 @@ class CraneSimulator:
         n = max(1, math.ceil(h / self.sub_step - 1e-9))
         dt = h / n
         x, u, f = self.x, self.inputs.copy(), self.model.evaluate
-        for _ in range(n):
-            k1 = f(x, u)
+        reuse = self._reuse                  # x' the outputs evaluated at this (x, u)
+        for s in range(n):
+            if s == 0 and reuse is not None and reuse[0] == x.tobytes() and reuse[1] == u.tobytes():
+                k1 = reuse[2]
+            else:
+                k1 = f(x, u)
             k2 = f(x + 0.5 * dt * k1, u)
             k3 = f(x + 0.5 * dt * k2, u)
             k4 = f(x + dt * k3, u)
@@ -179,7 +184,9 @@ class CraneSimulator:
         """The outputs from ``evaluate(x, u, diagnostics=True)`` (``CraneModel.evaluate``
         or ``NativeStepper.evaluate``); crane_outputs.c mirrors this."""
         m, x = self.model, self.x
-        _, d = evaluate(x, self.inputs, diagnostics=True)
+        xdot, d = evaluate(x, self.inputs, diagnostics=True)
+        if evaluate == self.model.evaluate:  # first RK4 stage of the next step (same bits)
+            self._reuse = (x.tobytes(), self.inputs.tobytes(), xdot)
         q, qd = x[:N_Q], x[N_Q:2 * N_Q]
         v = m.par
         o = np.empty(len(OUTPUTS))
