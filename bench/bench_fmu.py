@@ -17,8 +17,9 @@ input table of all 14 inputs, fmpy's default recording of every output, for 10 m
 * NullCrane: the floor that fmpy, pythonfmu and the adapter cost without physics.
 
 RTF = simulated time / wall time (> 1 is faster than real time), with and without the
-start-up (extract, instantiate, initialize: static equilibrium included), which is also
-timed on its own. Each figure is the best of ``--repeat`` fresh runs (the Python kernel:
+start-up (extract, instantiate, initialize: static equilibrium included). The start-up
+column is timed on its own in a fresh process that imported only fmpy, so it includes
+the FMU's first imports (scipy); in the runs the host has imported them already. Each figure is the best of ``--repeat`` fresh runs (the Python kernel:
 one run), as the machine's other load only ever slows a run down. No assertions: the
 figures depend on the machine.
 """
@@ -37,16 +38,16 @@ ROOT = Path(__file__).resolve().parent.parent
 
 _CHILD = r"""
 import json, sys, time, os
-t_import = time.perf_counter()
 from fmpy import simulate_fmu, read_model_description, extract
 from fmpy.fmi2 import FMU2Slave
-from crane_cosim.fmu_run import input_table, start_values
-from truck_crane.scenarios import table1_case
 fmu, t_end, h, what = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-import dataclasses
-scenario = dataclasses.replace(table1_case(1, duration=t_end), output_interval=h)
-signal = input_table(scenario)
-start = start_values(scenario.parameters)
+if what != "startup":       # start-up is timed in a process that imported only fmpy
+    import dataclasses
+    from crane_cosim.fmu_run import input_table, start_values
+    from truck_crane.scenarios import table1_case
+    scenario = dataclasses.replace(table1_case(1, duration=t_end), output_interval=h)
+    signal = input_table(scenario)
+    start = start_values(scenario.parameters)
 if what == "startup":
     t0 = time.perf_counter()
     md = read_model_description(fmu)
