@@ -85,3 +85,31 @@ def test_rhs_is_lagrange_of_T_and_V(crane):
         scale = np.abs(lhs_ref).max()
         err = np.abs(lhs_gen - lhs_ref).max() / scale
         assert err < 1e-6, (err, np.argmax(np.abs(lhs_gen - lhs_ref)))
+
+
+def test_framewise_generators_equal_the_expanded_chain(crane):
+    """The generated generator kernel (composed frame by frame, derivation.framewise)
+    against the chain of kinematics.generators() evaluated directly: positions, the
+    Jacobians by central differences of those positions, gamma = (dJ/dt) qd by central
+    differences of J qd along qd."""
+    import sympy as sp
+    from truck_crane.derivation import kinematics
+    model, _ = crane
+    exprs = [r for _, r in kinematics.generators()]
+    positions = sp.lambdify([kinematics.q, kinematics.p], sp.Matrix.vstack(*[r.T for r in exprs]), "numpy")
+    p = model.p
+
+    def chain(q):
+        return np.asarray(positions(q, p), dtype=float)
+
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q, qd = random_state(rng)
+        r, J, gam = model.eom.generators(q, qd, p)
+        assert np.abs(r - chain(q)).max() < 1e-12 * np.abs(r).max()
+        h = 1e-6
+        J_fd = np.stack([(chain(q + h * e) - chain(q - h * e)) / (2 * h) for e in np.eye(N_Q)], axis=-1)
+        assert np.abs(J - J_fd).max() < 1e-6 * np.abs(J).max()
+        Jqd = lambda qq: model.eom.generators(qq, qd, p)[1] @ qd          # noqa: E731
+        gam_fd = (Jqd(q + h * qd) - Jqd(q - h * qd)) / (2 * h)
+        assert np.abs(gam - gam_fd).max() < 1e-6 * max(np.abs(gam).max(), 1e-3)
