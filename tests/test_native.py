@@ -10,7 +10,7 @@ import logging
 import numpy as np
 import pytest
 
-from truck_crane import native
+from truck_crane import native, native_build
 from truck_crane.generated import crane_eom as py
 from truck_crane.kernels import load_kernels
 from truck_crane.model import CraneModel
@@ -94,18 +94,18 @@ def test_load_kernels_native_backend():
 
 
 def test_library_name_carries_source_hash():
-    path = native.library_path()
-    assert path is not None and native.source_hash() in path.name
-    assert native.build_native() == path          # up to date: no rebuild
+    path = native_build.library_path()
+    assert path is not None and native_build.source_hash() in path.name
+    assert native_build.build_native() == path          # up to date: no rebuild
 
 
 def test_build_into_other_directory(tmp_path, monkeypatch):
     # a changed C source gets a new name, so a stale library is never picked up
-    name = native.library_name()
-    monkeypatch.setattr(native, "CFLAGS", native.CFLAGS + ("-DCRANE_TEST_ONLY",))
-    assert native.library_name() != name
-    monkeypatch.setattr(native, "SOURCES", (native.SOURCES[1],))   # small source, quick build
-    path = native.build_native(tmp_path)
+    name = native_build.library_name()
+    monkeypatch.setattr(native_build, "CFLAGS", native_build.CFLAGS + ("-DCRANE_TEST_ONLY",))
+    assert native_build.library_name() != name
+    monkeypatch.setattr(native_build, "SOURCES", (native_build.SOURCES[1],))   # small source, quick build
+    path = native_build.build_native(tmp_path)
     assert path.parent == tmp_path and path.is_file()
 
 
@@ -130,7 +130,7 @@ def test_hoisting_run_same_on_both_backends():
 
 def test_auto_falls_back_to_python_without_library(monkeypatch, caplog):
     monkeypatch.setattr(native, "_cache", {})
-    monkeypatch.setattr(native, "library_path", lambda: None)
+    monkeypatch.setattr(native_build, "library_path", lambda: None)
     monkeypatch.setenv("TRUCK_CRANE_NATIVE_BUILD", "0")
     caplog.set_level(logging.INFO, logger="truck_crane.kernels")
     assert load_kernels("auto").name == "python"

@@ -71,6 +71,11 @@ typedef struct crane_diag {
     int on_ground, at_stop;
 } crane_diag;
 
+/* M = M_chassis + sum_ab W_ab J_a^T J_b and h = sum_ab W_ab J_a^T gamma_b from the
+ * generators' positions r, Jacobians J and gamma (crane_mass.c). */
+void crane_mass_matrix(const double *W, const double *M_chassis, const double *r,
+                       const double *J, const double *gam, double *M, double *h);
+
 int crane_step_abi(void);
 int crane_model_size(void);
 int crane_model_ngen(void);
