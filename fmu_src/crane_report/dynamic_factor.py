@@ -39,8 +39,8 @@ def hoisting_class(delta: float) -> str:
 def characteristic_displacement(params: dict, mass: float) -> dict:
     """Static vertical displacement of the load when ``mass`` is taken up [m]:
     boom-tip drop (boom, bearing, chassis, supports) plus the rope's elastic stretch."""
-    _, x0 = static_state(dict(params, **{"load.mass": 0.0}))
-    model, x1 = static_state(dict(params, **{"load.mass": mass}))
+    _, x0, _ = static_state(dict(params, **{"load.mass": 0.0}))
+    model, x1, _ = static_state(dict(params, **{"load.mass": mass}))
     z = []
     for x in (x0, x1):
         _, d = model.evaluate(x, np.zeros(14), diagnostics=True)

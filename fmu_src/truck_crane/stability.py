@@ -19,31 +19,37 @@ RATED_FRACTION = {0: 0.85, 1: 0.75}      # support.mode -> share of the tipping 
 SIDES = ((0, 1), (2, 3), (0, 2), (1, 3))
 
 
-def static_state(params: dict, backend: str = "auto") -> tuple[CraneModel, np.ndarray]:
+def static_state(params: dict, backend: str = "auto"):
+    """(model, x0, evaluate) of the static equilibrium with the load hanging free;
+    ``evaluate`` is the native evaluation where the model has one (the same equations,
+    about ten times faster: the tipping-load bisection solves some 15 equilibria)."""
     # the load hangs free: no ground under it, whatever the boom's deflection
     model = CraneModel(dict(params, **{"load.lift_case": 1, "load.ground_level": -50.0}), backend)
-    x, _ = initial_state(model)
-    return model, x
+    from .native import NativeStepper
+    stepper = NativeStepper.for_model(model)
+    evaluate = stepper.evaluate if stepper is not None else model.evaluate
+    x, _ = initial_state(model, evaluate)
+    return model, x, evaluate
 
 
 def static_support_forces(params: dict, backend: str = "auto") -> np.ndarray:
     """Support loads S0..S3 [N] in static equilibrium with the load hanging."""
-    model, x = static_state(params, backend)
-    _, d = model.evaluate(x, np.zeros(14), diagnostics=True)
+    _, x, evaluate = static_state(params, backend)
+    _, d = evaluate(x, np.zeros(14), diagnostics=True)
     return d["support"].copy()
 
 
 def working_radius(params: dict, backend: str = "auto") -> float:
     """Horizontal distance of the hanging load from the slewing axis [m]."""
-    model, x = static_state(params, backend)
-    _, d = model.evaluate(x, np.zeros(14), diagnostics=True)
+    model, x, evaluate = static_state(params, backend)
+    _, d = evaluate(x, np.zeros(14), diagnostics=True)
     axis = np.array([model.par["turntable.x"], 0.0])
     return float(np.hypot(*(d["r"][14, :2] - axis)))
 
 
 def _stands(params: dict, mass: float, backend: str) -> bool:
     try:
-        model, x = static_state(dict(params, **{"load.mass": mass}), backend)
+        _, x, _ = static_state(dict(params, **{"load.mass": mass}), backend)
     except EquilibriumError:
         return False
     lifted = x[:4] <= 0.0
