@@ -156,8 +156,10 @@ class CraneModel:
         return q
 
     def lead_length(self, q: np.ndarray) -> float:
-        r, J, _ = self.eom.generators(q, np.zeros(N_Q), self.p)
-        return self.lead(r, J)[0]
+        """Lead-line length tip -> winch drum at q (as ``lead``, without the gradient)."""
+        r, _, _ = self.eom.generators(q, np.zeros(N_Q), self.p)
+        dv = r[G_ORIGIN] + r[1:4].T @ self.drum - r[G_TIP]
+        return math.sqrt(dv @ dv)
 
     def lead(self, r, J):
         """Lead line tip -> winch drum: length d and its gradient dd/dq."""
