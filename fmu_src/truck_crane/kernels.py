@@ -24,12 +24,11 @@ def load_kernels(backend: str = "auto"):
         The environment variable ``TRUCK_CRANE_BACKEND`` (``native`` or ``python``)
         overrides ``auto``: the way to choose the kernels inside an FMU.
     """
-    if backend == "auto":
-        backend = os.environ.get("TRUCK_CRANE_BACKEND", "auto") or "auto"
-        if backend not in ("auto", "native", "python"):
-            raise ValueError(f"TRUCK_CRANE_BACKEND = {backend!r} is not one of 'auto', 'native', 'python'")
+    source = "backend"
+    if backend == "auto" and os.environ.get("TRUCK_CRANE_BACKEND"):
+        source, backend = "TRUCK_CRANE_BACKEND", os.environ["TRUCK_CRANE_BACKEND"]
     if backend not in ("auto", "native", "python"):
-        raise ValueError(f"backend = {backend!r} is not one of 'auto', 'native', 'python'")
+        raise ValueError(f"{source} = {backend!r} is not one of 'auto', 'native', 'python'")
     if backend in ("auto", "native"):
         try:
             from .native import load_native

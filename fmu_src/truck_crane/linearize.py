@@ -74,11 +74,6 @@ def first_order_eigenvalues(model: CraneModel, x0: np.ndarray, h: float = 1e-7, 
     return np.linalg.eigvals(A)
 
 
-def largest_rate(model: CraneModel, x0: np.ndarray, h: float = 1e-7) -> float:
-    """Largest |eigenvalue| of the linearized first-order system about x0 [1/s]."""
-    return float(np.abs(first_order_eigenvalues(model, x0, h)).max())
-
-
 def rk4_amplification(z):
     """Amplification factor of one classical RK4 step on y' = lambda y, z = h lambda."""
     return 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
@@ -89,7 +84,7 @@ def rk4_step_limit(eigenvalues) -> float:
     (|R(h lambda)| <= max(1, |exp(h lambda)|)), i.e. every eigenvalue lies inside RK4's
     stability region. The first crossing of the boundary along each eigenvalue's ray is
     bracketed on a grid of h |lambda| (step 0.01, up to 4: the region ends below 3) and
-    refined by bisection to 1e-9. Infinite if no eigenvalue limits the step."""
+    refined by 40 bisections (to about 1e-14). Infinite if no eigenvalue limits the step."""
     lam = np.asarray(eigenvalues, dtype=complex)
     lam = lam[np.abs(lam) > 0]
     if lam.size == 0:
@@ -109,7 +104,7 @@ def rk4_step_limit(eigenvalues) -> float:
     hi = t[first]
     lo = np.where(first > 0, t[np.maximum(first - 1, 0)], 0.0)
     ray = ray[limiting]
-    for _ in range(40):                              # bracket 0.01 -> 1e-14
+    for _ in range(40):
         mid = 0.5 * (lo + hi)
         out = outside(mid, ray)
         hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)

@@ -7,7 +7,8 @@ Two layers, both in one shared library built from C sources shipped in the packa
    they have the signatures of the Python kernels (``truck_crane.kernels``).
 2. ``native_src/crane_step.c``, ``crane_mass.c``, ``crane_outputs.c`` - hand-written
    C mirror of ``CraneModel.evaluate`` and ``CraneSimulator.step`` (RK4 sub-stepping,
-   outputs), so that one communication step is one native call. :class:`NativeStepper` fills the model constants once from a
+   outputs), so that one communication step is one native call.
+   :class:`NativeStepper` fills the model constants once from a
    :class:`~truck_crane.model.CraneModel` and exposes ``rhs(x, u)`` and
    ``step(x, u, h)``.
 
