@@ -16,8 +16,9 @@ from truck_crane import scenarios
 from truck_crane.api import result_dtype, run_scenario
 from truck_crane.parameters import ParameterError, resolve_parameters
 
+from . import build as build_module
 from . import sweep as sweep_module
-from .fmu_run import build_fmus, ensure_fmu, run_scenario_fmu
+from .fmu_run import ensure_fmu, run_scenario_fmu
 from .plots import plot_result
 from .results_csv import CsvWriter, read_csv
 from .scenario_files import ScenarioFileError, load_scenario
@@ -30,7 +31,7 @@ from .sweep import SweepError
 
 __all__ = ["main", "build_parser"]
 
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
+from .shipped import scenario_dir
 
 
 class UsageError(Exception):
@@ -66,10 +67,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     run = verbs.add_parser("run", help="run a scenario file (TOML)",
-                           description="Run a scenario TOML file (format: crane_cosim.scenario_files; "
-                                       "shipped ones in scenarios/). A bare name such as table1_case3 "
-                                       "means scenarios/NAME.toml.")
-    run.add_argument("scenario", metavar="SCENARIO.toml")
+                           description="Run a scenario TOML file (format: README.md, 'Scenario files'). "
+                                       "A bare name such as table1_case3 is a shipped scenario.")
+    run.add_argument("scenario", metavar="SCENARIO", help="a scenario TOML file or a shipped scenario's name")
     run.add_argument("--out", default="out", help="output folder (default: ./out)")
     run.add_argument("--engine", choices=("api", "fmu"), default="api",
                      help="api: truck_crane.api in-process (default); fmu: the TruckCrane FMU via fmpy")
@@ -90,10 +90,11 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("csv", metavar="RESULT.csv")
     plot.add_argument("--out", help="output folder (default: the CSV's folder)")
 
-    build = verbs.add_parser("build", help="build the FMUs (build_fmu.py)",
-                             description="Build all FMUs of the project (build_fmu.py) into dist/.")
-    build.add_argument("--dest", help="output folder (default: dist/)")
-    build.add_argument("--only", nargs="*", metavar="NAME", help="build only these FMUs")
+    build = verbs.add_parser("build", help="build the three FMUs and the SSP packages into dist/",
+                             description="Build TruckCrane.fmu, LuffHydraulics.fmu, CraneController.fmu "
+                                         "and the SSP packages (luff_hydraulics.ssp, load_limiter.ssp, "
+                                         "tyres.ssp) into dist/; the same as python build_fmu.py.")
+    build_module.add_arguments(build)
 
     verbs.add_parser("ssp", help="SSP packages: ssp run FILE.ssp ..., ssp check FILE.ssp (see ssp --help)",
                      add_help=False)
@@ -102,9 +103,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 # ------------------------------------------------------------------------ verbs
 def _resolve_scenario_path(text: str) -> Path:
+    """A file path, or the name of a shipped scenario (``table1_case1``)."""
     path = Path(text)
-    if not path.exists() and path.suffix == "" and (SCENARIO_DIR / f"{text}.toml").exists():
-        return SCENARIO_DIR / f"{text}.toml"
+    shipped = scenario_dir() / f"{text}.toml"
+    if not path.exists() and path.suffix == "":
+        if shipped.exists():
+            return shipped
+        names = sorted(p.stem for p in scenario_dir().glob("*.toml"))
+        raise UsageError(f"{text}: no such scenario file or shipped scenario (shipped: {', '.join(names)})")
     return path
 
 
@@ -183,7 +189,7 @@ def cmd_plot(args) -> int:
 
 def cmd_build(args) -> int:
 
-    return build_fmus(args.dest, args.only)
+    return build_module.run(args)
 
 
 def cmd_sweep(args) -> int:

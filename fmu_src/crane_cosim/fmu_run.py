@@ -15,7 +15,6 @@ from __future__ import annotations
 import atexit
 import contextlib
 import math
-import runpy
 import shutil
 import sys
 from pathlib import Path
@@ -30,8 +29,8 @@ __all__ = ["ROOT", "default_fmu_path", "fmu_is_stale", "ensure_fmu", "input_tabl
            "run_scenario_fmu", "CraneFmu"]
 
 ROOT = Path(__file__).resolve().parents[2]          # repository (editable install)
-BUILD_SCRIPT = ROOT / "build_fmu.py"
-SOURCE_DIRS = (ROOT / "fmu_src" / "truck_crane", ROOT / "fmu_src" / "crane_fmi")
+PACKAGES_DIR = Path(__file__).resolve().parents[1]   # fmu_src/ or site-packages/
+SOURCE_DIRS = (PACKAGES_DIR / "truck_crane", PACKAGES_DIR / "crane_fmi")
 SOURCE_SUFFIXES = {".py", ".toml", ".c", ".h", ".json"}
 OUT_NAMES = [s.name for s in OUTPUTS]
 
@@ -58,12 +57,12 @@ def project_modules_kept():
 
 
 def default_fmu_path() -> Path:
-    """``dist/TruckCrane.fmu`` of the repository."""
-    return ROOT / "dist" / "TruckCrane.fmu"
+    """``dist/TruckCrane.fmu`` (:func:`crane_cosim.shipped.default_dist`)."""
+    from .shipped import default_dist
+    return default_dist() / "TruckCrane.fmu"
 
 
 def _sources():
-    yield BUILD_SCRIPT
     for d in SOURCE_DIRS:
         for p in d.rglob("*"):
             if p.suffix in SOURCE_SUFFIXES and "__pycache__" not in p.parts and p.is_file():
@@ -79,13 +78,12 @@ def fmu_is_stale(fmu: Path) -> bool:
     return any(p.stat().st_mtime > built for p in _sources())
 
 
-def build_fmus(dest=None, only=("TruckCrane",)) -> int:
-    """Run build_fmu.py's ``main`` in-process; returns its exit status."""
-    if not BUILD_SCRIPT.exists():
-        raise FileNotFoundError(f"{BUILD_SCRIPT} not found: building FMUs needs the source checkout")
-    argv = ["--dest", str(dest or ROOT / "dist")] + (["--only", *only] if only else [])
+def build_fmus(dest=None, only=("TruckCrane",), verbose=False, log=print) -> list:
+    """Build ``only`` (FMU or SSP system names) into ``dest`` with :mod:`crane_cosim.build`."""
+    from .build import build
+
     with project_modules_kept():
-        return runpy.run_path(str(BUILD_SCRIPT), run_name="build_fmu")["main"](argv)
+        return build(dest, only, verbose=verbose, log=log)
 
 
 def ensure_fmu(path=None, log=print) -> Path:
@@ -100,8 +98,7 @@ def ensure_fmu(path=None, log=print) -> Path:
         return path
     if fmu_is_stale(path):
         log(f"building {path} (missing or older than its sources) ...")
-        if build_fmus(path.parent) != 0:
-            raise RuntimeError("build_fmu.py failed")
+        build_fmus(path.parent, log=log)
     return path
 
 

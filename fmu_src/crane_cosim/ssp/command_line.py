@@ -7,6 +7,7 @@ Exit status: 0 on success, 2 for a malformed package or bad options
 
 import argparse
 import sys
+from pathlib import Path
 
 from .errors import SimulationInterrupted, SSPError
 from .masters import MASTERS
@@ -25,7 +26,8 @@ def build_parser():
     run.add_argument("--step", type=float, help="macro step size [s] (default: package annotation)")
     run.add_argument("--stop", type=float, help="stop time [s] (default: ssd:DefaultExperiment)")
     run.add_argument("--parameter-set", help="apply only this ssv:ParameterSet")
-    run.add_argument("--output", "-o", help="CSV result file")
+    run.add_argument("--output", "-o", help="CSV result file (default: <system>.csv in the current folder, "
+                     "<system> the package's file or folder name)")
     run.add_argument("--variable", action="append", dest="variables", metavar="COMPONENT.VARIABLE",
                      help="also record this variable (repeatable)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -33,6 +35,13 @@ def build_parser():
     check.add_argument("package")
     check.add_argument("--parameter-set")
     return parser
+
+
+def default_output(package):
+    """``<system>.csv`` in the current folder for ``<system>.ssp`` or a package folder."""
+    path = Path(package)
+    stem = path.resolve().name if path.is_dir() else path.stem
+    return str(Path.cwd() / f"{stem}.csv")
 
 
 def _check(arguments):
@@ -61,6 +70,8 @@ def main_ssp(argv=None):
         if arguments.command == "check":
             _check(arguments)
             return 0
+        if arguments.output is None:
+            arguments.output = default_output(arguments.package)
         result = run_ssp(arguments.package, engine=arguments.engine, master=arguments.master,
                          step=arguments.step, stop=arguments.stop, parameter_set=arguments.parameter_set,
                          output=arguments.output, variables=arguments.variables,
@@ -74,6 +85,6 @@ def main_ssp(argv=None):
     except Exception as error:  # an FMU or engine failing mid-run
         print(f"error: {type(error).__name__}: {' '.join(str(error).split())}", file=sys.stderr)
         return 1
-    where = f" to {arguments.output}" if arguments.output else ""
-    print(f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s{where}")
+    print(f"wrote {len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s, "
+          f"to {arguments.output}")
     return 0
