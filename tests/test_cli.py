@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from truck_crane.parameters import resolve_parameters
+
 from cli_fixtures import crane_fmu  # noqa: F401  (session fixture)
 from crane_cosim.cli import main
 from crane_cosim.plots import RESULT_PLOTS
@@ -42,11 +44,13 @@ def test_demo_writes_csv_plots_and_a_summary_of_its_outputs(tmp_path, crane_fmu,
     r = read_csv(out / "result.csv")
     assert len(r) == 1001 and r["time"][-1] == pytest.approx(10.0)
     peak = max(r[f"S{i}.force"].max() for i in range(4))
-    factor = r["rope.force"].max() / r["rope.force"][0]
+    p = resolve_parameters({"load.mass": 3000.0})
+    factor = r["rope.force"].max() / ((3000.0 + p["load.hook_mass"]) * p["environment.gravity"])
     lifted = any(r[f"S{i}.lifted"].max() > 0 for i in range(4))
     assert f"peak support load      {peak / 1e3:10.2f} kN" in text
     assert f"min stability margin   {r['stability.margin'].min():10.4f}" in text
-    assert f"peak dynamic factor    {factor:10.4f}" in text
+    assert f"dynamic factor         {factor:10.4f}" in text
+    assert "statically stable" in text and "load clear of ground   hanging from t = 0" in text
     assert f"support lift-off       {'yes' if lifted else 'no':>10}" in text
     assert 1.0 < factor < 1.3            # hoisting a hanging load: a modest dynamic factor
 

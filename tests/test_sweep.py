@@ -13,12 +13,16 @@ from truck_crane import stability
 LIFT = 0.6          # s of the slack-rope lift per case: enough for an equality check, fast
 
 
+def _nan_as_none(rows):
+    return [{k: None if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()} for r in rows]
+
+
 def test_cluster_of_two_workers_gives_the_serial_table(crane_fmu):
     cases = grid_cases({"boom.length_start": [10.0, 14.0], "luff.angle_start": [0.8, 1.0]})
     serial_info, cluster_info = [], []
     serial = run_sweep(cases, crane_fmu, serial=True, progress=False, lift_duration=LIFT, info=serial_info)
     cluster = run_sweep(cases, crane_fmu, n_workers=2, progress=False, lift_duration=LIFT, info=cluster_info)
-    assert serial == cluster
+    assert _nan_as_none(serial) == _nan_as_none(cluster)
     # one FMU load per worker process, reused (reset) across its cases
     assert len(cluster_info) == 2 and all(i["loads"] <= 1 for i in cluster_info)
     assert sum(i["runs"] for i in cluster_info) == 4
@@ -57,3 +61,19 @@ def test_sweep_grid_error_is_one_line(tmp_path, capsys):
     assert main(["sweep", "--grid", str(grid), "--serial"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and 'grid."boom.length_start" must be a list of numbers' in err
+
+
+def test_unstable_case_is_flagged_and_the_lift_runs_until_the_load_is_clear(tmp_path, crane_fmu, capsys):
+    """Boom 16 m at 30 deg tips under 3 t (statics, independent of the lift); at 70 deg the
+    slack-rope lift at 0.25 m/s lifts the load within the 15 s allowed and stops 2 s later."""
+    assert stability.tipping_load({"boom.length_start": 16.0, "luff.angle_start": math.radians(30)}) < 3000.0
+    assert main(["sweep", "--boom-length", "16", "--luff-deg", "30", "70", "--load-mass", "3000", "--serial",
+                 "--out", str(tmp_path), "--fmu", str(crane_fmu), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "STATICALLY UNSTABLE: L 16 m, luff 30 deg" in text
+    assert "load never left the ground during the lift: L 16 m, luff 30 deg" in text
+    assert "luff 70 deg" not in text
+    table = read_csv(tmp_path / "sweep.csv")
+    unstable, stable = table[0], table[1]
+    assert unstable["statically_stable"] == 0 and math.isnan(unstable["load_clear_at"])
+    assert stable["statically_stable"] == 1 and 0.5 < stable["load_clear_at"] < 13.0

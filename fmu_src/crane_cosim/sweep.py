@@ -9,9 +9,12 @@ For each case:
 - ``tipping_load``: :func:`~truck_crane.stability.tipping_load`; ``rated_load`` by
   the percentage rule of :data:`~truck_crane.stability.RATED_FRACTION` (85 % on
   outriggers, 75 % on tyres; what ``rated_load`` computes, without a second bisection);
+- ``statically_stable``: 0 when the load mass exceeds the tipping load;
 - ``min_dynamic_support``: smallest support load during the slack-rope lift (lift
-  case 3, hoisting at the rated 0.25 m/s from 0.5 s) through the TruckCrane FMU;
-  ``dynamic_lift_off`` 1 if a support lifted off.
+  case 3, hoisting at the rated 0.25 m/s from 0.5 s) through the TruckCrane FMU,
+  simulated until the load has been clear of the ground for 2 s (at most
+  ``[lift] duration``, 15 s); ``dynamic_lift_off`` 1 if a support lifted off;
+  ``load_clear_at`` the time the load left the ground, empty (NaN) if it never did.
 
 Cases run on dask.distributed (an embedded LocalCluster, one single-threaded process
 per core, or ``--scheduler ADDRESS``).  Each worker process loads the FMU once
@@ -25,7 +28,7 @@ Grid TOML::
     [fixed]                             # overrides common to every case
     "support.mode" = 0
     [lift]
-    duration = 3.0                      # s
+    duration = 15.0                     # s, longest dynamic lift
     hoist_speed = 0.25                  # m/s
 """
 from __future__ import annotations
@@ -61,8 +64,9 @@ AXES = {  # CLI option -> (parameter, unit conversion to SI)
     "ground_stiffness": ("ground.stiffness", 1.0),
 }
 RESULT_COLUMNS = ("radius", "statically_stable", "S0.static", "S1.static", "S2.static", "S3.static", "tipping_load",
-                  "rated_load", "min_dynamic_support", "dynamic_lift_off")
-LIFT_DURATION = 3.0
+                  "rated_load", "min_dynamic_support", "dynamic_lift_off", "load_clear_at")
+LIFT_DURATION = 15.0     # s, longest dynamic lift
+AFTER_CLEAR = 2.0        # s, simulated after the load leaves the ground (the dynamic peak comes within it)
 STEP = 0.01
 
 
@@ -125,17 +129,25 @@ def worker_info() -> dict:
             "runs": sum(f.runs for f in _WORKER_FMUS.values())}
 
 
-def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, h=STEP):
-    """Slack-rope lift (case 3) through ``fmu``: (min support load [N], any support lifted)."""
+def dynamic_lift(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, h=STEP,
+                 after_clear=AFTER_CLEAR):
+    """Slack-rope lift (case 3) through ``fmu`` until the load has been clear of the ground
+    for ``after_clear`` seconds, or ``duration`` seconds at most.
+
+    Returns (min support load [N], any support lifted, time the load left the ground
+    [s], nan if it never did).
+    """
     fmu.initialize(dict(params, **{"load.lift_case": 3}))
     s = fmu.slave
     vr_cmd = fmu.vr["hoist.speed_cmd"]
     vr_min = fmu.vr["stability.min_support_force"]
     vr_lifted = [fmu.vr[f"S{i}.lifted"] for i in range(4)]
+    vr_ground = [fmu.vr["load.on_ground"]]
     ramp_end = HOIST_START + 0.02
     n = int(round(duration / h))
     smin = s.getReal([vr_min])[0]
     lifted = any(s.getBoolean(vr_lifted))
+    clear_at = math.nan if s.getBoolean(vr_ground)[0] else 0.0
     for k in range(n):
         t = k * h
         cmd = float(np.interp(t, (0.0, HOIST_START, ramp_end), (0.0, 0.0, hoist_speed)))
@@ -143,33 +155,48 @@ def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=H
         s.doStep(t, (k + 1) * h - t)
         smin = min(smin, s.getReal([vr_min])[0])
         lifted = lifted or any(s.getBoolean(vr_lifted))
-    return float(smin), bool(lifted)
+        if math.isnan(clear_at) and not s.getBoolean(vr_ground)[0]:
+            clear_at = (k + 1) * h
+        if (k + 1) * h >= clear_at + after_clear - 1e-9:
+            break
+    return float(smin), bool(lifted), clear_at
+
+
+def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, h=STEP):
+    """(min support load [N], any support lifted) of :func:`dynamic_lift`."""
+    return dynamic_lift(fmu, params, duration, hoist_speed, h)[:2]
 
 
 def evaluate_case(params: dict, fmu_path, lift_duration=LIFT_DURATION, hoist_speed=HOIST_SPEED) -> dict:
     """Static and dynamic results of one case (runs in a worker).
 
-    A case whose hanging load the crane cannot hold statically (it tips) is a result,
-    not an error: its static loads are NaN and ``statically_stable`` is 0; a lift that
-    tips over during the dynamic check counts as lift-off with zero support load.
+    ``statically_stable`` is 0 when the load mass exceeds the static tipping load; such a
+    case is a result, not an error (its static loads are NaN when no equilibrium
+    exists).  A lift that tips over during the dynamic check counts as lift-off with
+    zero support load; ``load_clear_at`` is NaN when the load never left the ground.
     """
     p = dict(params, **{"load.lift_case": 1})
-    mode = int(resolve_parameters(p)["support.mode"])
+    resolved = resolve_parameters(p)
+    mode = int(resolved["support.mode"])
     tipping = stability.tipping_load(p)
+    stable = resolved["load.mass"] <= tipping
     try:
         support = stability.static_support_forces(p)
         radius = stability.working_radius(p)
-        stable = True
     except EquilibriumError:
-        support, radius, stable = np.full(4, math.nan), math.nan, False
+        support = np.full(4, math.nan)
+        try:        # the hook's radius unloaded
+            radius = stability.working_radius(dict(p, **{"load.mass": 0.0}))
+        except EquilibriumError:
+            radius = math.nan
     try:
-        smin, lifted = dynamic_min_support(_worker_fmu(fmu_path), params, lift_duration, hoist_speed)
+        smin, lifted, clear_at = dynamic_lift(_worker_fmu(fmu_path), params, lift_duration, hoist_speed)
     except FMICallException:              # the FMU stopped the lift: the crane tipped over
-        smin, lifted = 0.0, True
+        smin, lifted, clear_at = 0.0, True, math.nan
     row = {"radius": radius, "statically_stable": float(stable)}
     row.update({f"S{i}.static": float(support[i]) for i in range(4)})
     row.update(tipping_load=tipping, rated_load=stability.RATED_FRACTION[mode] * tipping,
-               min_dynamic_support=smin, dynamic_lift_off=float(lifted))
+               min_dynamic_support=smin, dynamic_lift_off=float(lifted), load_clear_at=clear_at)
     return row
 
 
@@ -274,6 +301,32 @@ def _cases_from_args(args):
     return grid_cases(grid, fixed), duration, lift.get("hoist_speed", HOIST_SPEED)
 
 
+def _case_label(row) -> str:
+    parts = []
+    for name, (label, scale, unit) in {"boom.length_start": ("L", 1.0, "m"),
+                                       "luff.angle_start": ("luff", 180 / math.pi, "deg"),
+                                       "slew.angle_start": ("slew", 180 / math.pi, "deg"),
+                                       "load.mass": ("load", 1e-3, "t")}.items():
+        if name in row:
+            parts.append(f"{label} {row[name] * scale:g} {unit}")
+    return ", ".join(parts) + (f", radius {row['radius']:.2f} m" if math.isfinite(row["radius"]) else "")
+
+
+def case_warnings(rows) -> list[str]:
+    """One console line per case that is statically unstable, lifts a support or never lifts the load."""
+    out = []
+    for r in rows:
+        mass = resolve_parameters({k: v for k, v in r.items() if k in PARAMETERS})["load.mass"]
+        if not r["statically_stable"]:
+            out.append(f"STATICALLY UNSTABLE: {_case_label(r)}: tipping load {r['tipping_load'] / 1e3:.3f} t "
+                       f"< load {mass / 1e3:g} t")
+        if math.isnan(r["load_clear_at"]):
+            out.append(f"load never left the ground during the lift: {_case_label(r)}")
+        elif r["dynamic_lift_off"]:
+            out.append(f"support lift-off during the lift: {_case_label(r)}")
+    return out
+
+
 def main_sweep(args) -> int:
     cases, duration, speed = _cases_from_args(args)
     if not duration > 0:
@@ -287,5 +340,7 @@ def main_sweep(args) -> int:
     csv_path = write_table(rows, out / "sweep.csv")
     pngs = plot_sweep(table_array(rows), out)
     print(f"sweep: {len(rows)} cases in {wall:.1f} s ({len(rows) / wall:.2f} cases/s)")
+    for line in case_warnings(rows):
+        print("  " + line)
     print(f"wrote {csv_path} and {len(pngs)} plots to {out}/")
     return 0
