@@ -105,6 +105,10 @@ class CraneModel:
     def __init__(self, overrides: dict | None = None, backend: str = "auto"):
         self.par = v = resolve_parameters(overrides)
         self.eom = load_kernels(backend)
+        self.backend = getattr(self.eom, "name", "python")
+        # q8 of the static state without the load (the paper's zero of q8): set by the
+        # simulator's initialization, read by the output boom.dip_vertical_paper
+        self.q8_unloaded = 0.0
         self.p = kinematic_vector(v, self.eom.P_NAMES)
         # constant mass matrix of the chassis grillage (its points move linearly in q)
         m_ch, _, J_ch = self.eom.chassis(np.zeros(N_Q), self.p)

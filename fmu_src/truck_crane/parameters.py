@@ -108,10 +108,11 @@ def _check_consistency(v: dict) -> None:
     _check_range(v, "hoist.rope_length_start", 0.5, 100.0)
     if v["support.mode"] == 1 and v["travel.mode"] not in (0, 1):
         raise ParameterError("travel.mode", v["travel.mode"], 0, 1)
-    if v["hoist.mode"] == 0 and v["load.lift_case"] != 1:
-        raise ParameterError("load.lift_case", v["load.lift_case"], 1, 1,
-                             reason="only 1 (hanging) with hoist.mode = 0 (rigid rope); "
-                                    "cases 2 and 3 need hoist.mode 1 or 2")
+    if v["hoist.mode"] == 0 and v["load.lift_case"] not in (1, 4):
+        raise ParameterError("load.lift_case", v["load.lift_case"], 1, 4,
+                             reason="not 1 (hanging) or 4 (impact load) with hoist.mode = 0 "
+                                    "(rigid rope); cases 2 and 3 put the load on the ground, "
+                                    "which needs a rope that can go slack (hoist.mode 1 or 2)")
     if v["load.lift_case"] == 2:
         w = (v["load.mass"] + v["load.hook_mass"]) * v["environment.gravity"]   # hook weight
         _check_range(v, "load.initial_rope_force", 0.0, w)

@@ -25,6 +25,41 @@ def table1_case(case: int, duration: float = 10.0, **overrides) -> Scenario:
                     description=f"Paper Table 1, lift case {case}: 3 t, slew 0, hoist 0.25 m/s")
 
 
+# The paper's run (Table 1), as the paper computed it: rigid rope, hoist started as a
+# velocity step at t = 0 (its assumed q13(t), every velocity zero at t = 0). The paper
+# does not state the hoist speed; PAPER_HOIST_SPEED is fitted on case I together with
+# the boom and bearing stiffnesses (truck_crane.calibration).
+PAPER_HOIST_SPEED = 0.7     # m/s, calibrated (see calibration.py)
+PAPER_DURATION = 5.0        # s: the winch runs throughout (3.4 s of drive operation in the text)
+PAPER_STEP_TIME = 0.005     # s: drive.time_constant of the paper runs; with hoist.max_accel
+                            # 100 m/s2 the winch reaches 0.7 m/s in about 15 ms, a step
+                            # against the 0.8 Hz and 3.7 Hz modes that Table 1 shows
+
+
+def paper_case(case: int, hoist_speed: float | None = None, duration: float = PAPER_DURATION,
+               **overrides) -> Scenario:
+    """The paper's Table 1 runs on the paper's own terms: 3 t at slew 0, rigid rope
+    (``hoist.mode`` 0), the winch started as a velocity step at t = 0 and running on.
+
+    case 1 (paper curve I, rope tight): the load hangs in static equilibrium
+    (``load.lift_case`` 1). case 2 (paper curve II, rope not tight): an impact load
+    (``load.lift_case`` 4), the crane starts in its static state without the load and
+    the load acts from t = 0. Compare q8 through ``boom.dip_vertical_paper`` (from the
+    unloaded boom, as the paper measures it); q14 is absolute in both.
+    """
+    if case not in (1, 2):
+        raise ValueError(f"paper case {case!r} is not 1 (rope tight) or 2 (impact load)")
+    v = PAPER_HOIST_SPEED if hoist_speed is None else float(hoist_speed)
+    params = {"load.lift_case": 1 if case == 1 else 4, "load.mass": 3000.0, "slew.angle_start": 0.0,
+              "hoist.mode": 0, "hoist.max_accel": 100.0, "drive.time_constant": PAPER_STEP_TIME}
+    params.update(overrides)
+    label = "I, rope tight" if case == 1 else "II, impact load"
+    return Scenario(f"paper_case{case}", params, {"hoist.speed_cmd": v},
+                    duration=duration, output_interval=0.01,
+                    description=f"Paper Table 1, case {label}: 3 t, slew 0, rigid rope, "
+                                f"hoist velocity step to {v:g} m/s at t = 0")
+
+
 def slew_90(duration: float = 30.0) -> Scenario:
     """Slew 90 degrees with a hanging 3 t load at 1.5 rpm, then let the load swing."""
     w = 1.5 * 2 * math.pi / 60          # rad/s
@@ -68,7 +103,8 @@ def overload_liftoff(duration: float = 20.0) -> Scenario:
                                 "lift off and the load sets down")
 
 
-ALL = {"table1_case1": lambda: table1_case(1), "table1_case2": lambda: table1_case(2),
+ALL = {"paper_case1": lambda: paper_case(1), "paper_case2": lambda: paper_case(2),
+       "table1_case1": lambda: table1_case(1), "table1_case2": lambda: table1_case(2),
        "table1_case3": lambda: table1_case(3), "slew_90": slew_90,
        "luff_and_telescope": luff_and_telescope, "pick_and_carry": pick_and_carry,
        "overload_liftoff": overload_liftoff}

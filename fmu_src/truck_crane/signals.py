@@ -79,6 +79,9 @@ OUTPUTS: tuple[Signal, ...] = (
         Signal("energy.potential", "J", "Potential energy V (gravity from z = 0, springs, supports, rope, contact)"),
         Signal("energy.dissipated", "J", "Energy dissipated since t = 0"),
         Signal("energy.input", "J", "Work done on the crane by drives, rope winch and wind since t = 0"),
+        Signal("boom.dip_vertical_paper", "rad",
+               "Boom-tip dip q8 measured from the unloaded boom (q8 minus q8 in the static state "
+               "of the same crane without the load): the paper's q8 of Table 1"),
     )
 )
 

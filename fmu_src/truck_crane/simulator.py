@@ -16,7 +16,7 @@ from .model import I_ED, I_EI, I_LU, N_Q, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
 from .linearize import first_order_eigenvalues, rk4_step_limit
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
-from .statics import initial_state
+from .statics import initial_state, unloaded_static_state
 
 STABILITY_MARGIN = 0.8   # sub-step at 80 % of RK4's stability limit: room for contact changes
 
@@ -58,8 +58,18 @@ class CraneSimulator:
         # equations, about 20 times faster: most of the FMU's initialization time)
         fast = self._stepper
         self.x, u0 = initial_state(self.model, fast.evaluate if fast else None)
+        # the paper's zero of q8: the static state of the same crane without the load
+        # (lift case 4 starts there)
+        unloaded = self.x if int(self.model.par["load.lift_case"]) == 4 else unloaded_static_state(self.model)[0]
+        self.model.q8_unloaded = float(unloaded[8])
+        if fast is not None:
+            fast.set_q8_unloaded(self.model.q8_unloaded)
         # bound the RK4 sub-step by RK4's stability region over all linearized modes
-        limit = rk4_step_limit(first_order_eigenvalues(self.model, self.x, rhs=fast.rhs if fast else None))
+        lam = first_order_eigenvalues(self.model, self.x, rhs=fast.rhs if fast else None)
+        if len(self.model.drives.kinematic):
+            # a kinematic drive's speed follower is a first-order lag: eigenvalue -1/tau
+            lam = np.append(lam, -1.0 / self.model.tau)
+        limit = rk4_step_limit(lam)
         self.sub_step = min(self.model.par["solver.max_step"], STABILITY_MARGIN * limit)
         if self.model.hoist_mode == 1:
             self.inputs[INPUT_INDEX["hoist.force"]] = u0[6]
@@ -214,6 +224,7 @@ class CraneSimulator:
         o[68] = d["at_stop"]
         o[69], o[70] = d["T"], d["V"]
         o[71], o[72] = x[I_ED], x[I_EI]
+        o[73] = q[8] - m.q8_unloaded
         return o
 
     # ---- state ---------------------------------------------------------------------
@@ -236,3 +247,4 @@ class CraneSimulator:
 
 _TIPPED = [s.name for s in OUTPUTS].index("stability.tipped")
 assert [s.name for s in OUTPUTS][72] == "energy.input"
+assert [s.name for s in OUTPUTS][73] == "boom.dip_vertical_paper"

@@ -22,6 +22,28 @@ def static_rope_length(model: CraneModel, q13: float, force: float) -> float:
     return (n * n * ea * q13 - force * dead) / (n * n * ea + force * n)
 
 
+def unloaded_model(model: CraneModel) -> CraneModel:
+    """The same crane with no load on its hook (the hook block hanging, no ground
+    under it): the state from which the paper measures q8 and starts its case II."""
+    v = dict(model.par, **{"load.mass": 0.0, "load.lift_case": 1, "load.ground_level": -50.0})
+    return CraneModel(v, backend=model.backend)
+
+
+def unloaded_static_state(model: CraneModel) -> tuple[np.ndarray, np.ndarray]:
+    """Static state x0 (and inputs) of ``model``'s crane without the load.
+
+    The rope then carries the hook block's weight only: in lift case 4 the load hangs
+    on it with zero force of its own and is released at t = 0 (the paper's "initial
+    conditions defined for the value of the load weight mQ = 0 t", an impact load).
+    The lead-line reference length does not depend on the load, so the elastic rope's
+    unstretched length carries over unchanged.
+    """
+    helper = unloaded_model(model)
+    from .native import NativeStepper
+    stepper = NativeStepper.for_model(helper)
+    return initial_state(helper, stepper.evaluate if stepper is not None else None)
+
+
 def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndarray]:
     """Static state x0 and the input vector it assumes (hoist force in force mode).
 
@@ -33,6 +55,8 @@ def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndar
     evaluate = evaluate or model.evaluate
     v = model.par
     case = int(v["load.lift_case"])
+    if case == 4:
+        return unloaded_static_state(model)
     g = v["environment.gravity"]
     x = np.zeros(N_X)
     q = x[:N_Q]

@@ -82,6 +82,7 @@ static int outputs_and_rhs(const crane_model *m, const double *x, const double *
     o[70] = d.V;                                          /* energy.potential */
     o[71] = x[CRANE_I_ED];                                /* energy.dissipated */
     o[72] = x[CRANE_I_EI];                                /* energy.input */
+    o[73] = q[8] - m->q8_unloaded;                        /* boom.dip_vertical_paper */
     for (i = 0; i < CRANE_NOUT; i++)
         if (!isfinite(o[i]))
             return 0;
