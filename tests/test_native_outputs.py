@@ -28,6 +28,7 @@ STATES = {
     "force_hoist": ({"hoist.mode": 1}, None, None),
     "force_drives": ({"slew.mode": 1, "luff.mode": 1, "telescope.mode": 1}, None, None),
     "tyres": ({"support.mode": 1, "travel.mode": 1}, None, None),
+    "ground_pressure_exceeded": ({"ground.allowable_pressure": 1e4}, None, "ground.pressure_exceeded"),
 }
 
 

@@ -83,6 +83,13 @@ OUTPUTS: tuple[Signal, ...] = (
                "Boom-tip dip q8 measured from the unloaded boom (q8 minus q8 in the static state "
                "of the same crane without the load): the paper's q8 of Table 1"),
     )
+    + tuple(Signal(f"S{i}.pressure", "Pa", f"Ground bearing pressure under support S{i}: S{i}.force over the pad "
+                   "area of the support mode (support.pad_area_outrigger or support.pad_area_tyre)")
+            for i in range(4))
+    + (
+        Signal("ground.pressure_exceeded", "1", "A support's ground pressure is above ground.allowable_pressure",
+               "Boolean"),
+    )
 )
 
 INPUT_INDEX = {s.name: i for i, s in enumerate(INPUTS)}

@@ -27,6 +27,11 @@ class SimulationError(RuntimeError):
     """A step could not be completed; the simulator keeps its last good state."""
 
 
+def pad_area(v) -> float:
+    """Bearing area of one support [m2] in the support mode of the resolved parameters ``v``."""
+    return v["support.pad_area_tyre"] if v["support.mode"] == 1 else v["support.pad_area_outrigger"]
+
+
 class CraneSimulator:
     """Stateful crane simulation for co-simulation style stepping.
 
@@ -225,6 +230,8 @@ class CraneSimulator:
         o[69], o[70] = d["T"], d["V"]
         o[71], o[72] = x[I_ED], x[I_EI]
         o[73] = q[8] - m.q8_unloaded
+        o[74:78] = s / pad_area(v)
+        o[78] = o[74:78].max() > v["ground.allowable_pressure"]
         return o
 
     # ---- state ---------------------------------------------------------------------

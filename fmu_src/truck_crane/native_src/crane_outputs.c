@@ -32,6 +32,20 @@ static double min4_nan(const double *s)
     return v;
 }
 
+/* numpy's max of four values: NaN if any is NaN */
+static double max4_nan(const double *s)
+{
+    double v = s[0];
+    int i;
+    for (i = 0; i < 4; i++) {
+        if (isnan(s[i]))
+            return s[i];
+        if (s[i] > v)
+            v = s[i];
+    }
+    return v;
+}
+
 static double flag(int b) { return b ? 1.0 : 0.0; }
 
 /* crane_outputs, also returning the evaluation x' = f(x, u) it comes from and whether
@@ -83,6 +97,9 @@ static int outputs_and_rhs(const crane_model *m, const double *x, const double *
     o[71] = x[CRANE_I_ED];                                /* energy.dissipated */
     o[72] = x[CRANE_I_EI];                                /* energy.input */
     o[73] = q[8] - m->q8_unloaded;                        /* boom.dip_vertical_paper */
+    for (i = 0; i < 4; i++)
+        o[74 + i] = d.support[i] / m->pad_area;           /* S{i}.pressure */
+    o[78] = flag(max4_nan(o + 74) > m->allowable_pressure);   /* ground.pressure_exceeded */
     for (i = 0; i < CRANE_NOUT; i++)
         if (!isfinite(o[i]))
             return 0;

@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 8
+#define CRANE_STEP_ABI 9
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -19,7 +19,7 @@
 #define CRANE_I_VW 37
 #define CRANE_I_ED 38
 #define CRANE_I_EI 39
-#define CRANE_NOUT 74           /* outputs (signals.OUTPUTS order) */
+#define CRANE_NOUT 79           /* outputs (signals.OUTPUTS order) */
 
 enum { CRANE_KINEMATIC = 0, CRANE_FORCE = 1, CRANE_ELASTIC = 2 };
 
@@ -55,6 +55,7 @@ typedef struct crane_model {
     double bearing_stiffness, bearing_beta;   /* bearing.stiffness, bearing.damping_beta */
     double max_lift, tip_lift;                /* stability.max_lift, stability.tip_lift */
     double q8_unloaded;        /* CraneModel.q8_unloaded: the paper's zero of q8 */
+    double pad_area, allowable_pressure;      /* support.pad_area_* of the mode, ground.allowable_pressure */
     /* modes and indices */
     int hoist_mode, falls, tyres, slew_mode, luff_mode, tele_mode, travel_mode;
     int g_origin, g_tip, g_load, g_boom_mid;
