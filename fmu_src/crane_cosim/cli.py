@@ -20,7 +20,7 @@ from . import build as build_module
 from . import sweep as sweep_module
 from .fmu_run import ensure_fmu, run_scenario_fmu
 from .plots import plot_result
-from .results_csv import CsvWriter, read_csv
+from .results_csv import CsvWriter, output_units, read_csv
 from .scenario_files import ScenarioFileError, load_scenario
 from .summary import summarize
 from .sweep import SweepError
@@ -84,9 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
     sweep_module.add_arguments(sweep)
     _add_fmu_option(sweep)
 
-    plot = verbs.add_parser("plot", help="PNG plots of a result CSV",
-                            description="Plot support loads, boom deflection, load sway, rope force and "
-                                        "stability margin from a result CSV (of demo or run).")
+    plot = verbs.add_parser("plot", help="PNG plots of a result CSV (ours, fmpy's or the SSP runner's)",
+                            description="Plot support loads, boom deflection, load sway, rope force, "
+                                        "stability margin and ground pressure from a result CSV: of demo "
+                                        "or run, of fmpy (simulate --output-file) or of ssp run (the "
+                                        "crane component's columns). Plots whose columns are missing "
+                                        "are skipped.")
     plot.add_argument("csv", metavar="RESULT.csv")
     plot.add_argument("--out", help="output folder (default: the CSV's folder)")
 
@@ -123,7 +126,7 @@ def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True):
     if engine == "fmu":
         resolve_parameters(scenario.parameters)           # one-line ParameterError before the build
         fmu = ensure_fmu(fmu, log=lambda m: print(m, file=sys.stderr))
-    with CsvWriter(csv_path, names) as writer:
+    with CsvWriter(csv_path, names, output_units()) as writer:
         bar = _progress(n, scenario.name, progress)
         try:
             if engine == "fmu":
@@ -149,13 +152,24 @@ def cmd_demo(args) -> int:
     out = Path(args.out)
     scenario = scenarios.table1_case(1)
     result, csv_path = run_to_csv(scenario, out, "fmu", args.fmu, not args.no_progress)
-    pngs = plot_result(result, out, title="Table 1 case 1")
-    s = summarize(result, scenario.parameters)
     print(f"demo: {scenario.description}, {scenario.duration:g} s through the TruckCrane FMU")
-    for line in s.lines():
-        print("  " + line)
+    pngs = _summary_and_plots(scenario, result, out)
     print(f"wrote {csv_path} and {len(pngs)} plots to {out}/ in {time.perf_counter() - t0:.1f} s")
     return 0
+
+
+def _summary_and_plots(scenario, result, out, plots=True) -> list:
+    """Print the summary of ``result``; write its plots (flagged when statically unstable)."""
+    s = summarize(result, scenario.parameters)
+    for line in s.lines():
+        print("  " + line)
+    if not plots:
+        return []
+    p = resolve_parameters(scenario.parameters)
+    warning = (f"STATICALLY UNSTABLE: load {s.load_mass / 1e3:g} t > tipping load {s.tipping_load / 1e3:.3f} t"
+               if s.statically_unstable else "")
+    return plot_result(result, out, title=scenario.name, hook_load=s.static_hook_load, warning=warning,
+                       allowable_pressure=p["ground.allowable_pressure"])
 
 
 def cmd_run(args) -> int:
@@ -164,10 +178,8 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     t0 = time.perf_counter()
     result, csv_path = run_to_csv(scenario, out, args.engine, args.fmu, not args.no_progress)
-    pngs = [] if args.no_plots else plot_result(result, out, title=scenario.name)
     print(f"{scenario.name}: {len(result)} rows, t = 0 .. {result['time'][-1]:g} s ({args.engine} engine)")
-    for line in summarize(result, scenario.parameters).lines():
-        print("  " + line)
+    pngs = _summary_and_plots(scenario, result, out, plots=not args.no_plots)
     print(f"wrote {csv_path}" + (f" and {len(pngs)} plots" if pngs else "")
           + f" in {time.perf_counter() - t0:.1f} s")
     return 0
@@ -179,10 +191,17 @@ def cmd_plot(args) -> int:
     if not path.exists():
         raise UsageError(f"{path}: no such file")
     try:
-        result = read_csv(path)
-        pngs = plot_result(result, Path(args.out) if args.out else path.parent, title=path.stem)
+        result = read_csv(path, crane_names=True)
+        if "time" not in result.dtype.names:
+            raise ValueError("no time column")
+        hanging = "load.on_ground" in result.dtype.names and result["load.on_ground"][0] < 0.5
+        hook = float(result["rope.force"][0]) if hanging and "rope.force" in result.dtype.names else None
+        pngs = plot_result(result, Path(args.out) if args.out else path.parent, title=path.stem,
+                           hook_load=hook,
+                           allowable_pressure=resolve_parameters({})["ground.allowable_pressure"])
     except (ValueError, KeyError, StopIteration) as exc:
-        raise UsageError(f"{path}: not a result CSV of truck-crane ({exc})") from None
+        raise UsageError(f"{path}: cannot plot ({exc}); expected a result CSV of truck-crane, "
+                         f"fmpy or the SSP runner") from None
     print("wrote " + ", ".join(str(p) for p in pngs))
     return 0
 

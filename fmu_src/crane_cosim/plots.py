@@ -1,6 +1,15 @@
-"""PNG plots of a scenario result and of a sweep table (matplotlib, Agg backend)."""
+"""PNG plots of a scenario result and of a sweep table (matplotlib, Agg backend).
+
+One title scheme everywhere: ``<quantity> - <run name>``.  Every result plot marks
+the hoist's start and stop (from the winch motion in the result itself) and the
+static value at t = 0 (dotted), and gives each quantity its own axis; a right-hand
+axis reads the change from the static value, so the dynamics are visible however
+large the static load.  Plots whose columns a CSV lacks (an SSP run records only
+the connected variables) are skipped.
+"""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -9,71 +18,246 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["RESULT_PLOTS", "plot_result", "plot_sweep"]
+__all__ = ["RESULT_PLOTS", "DPI", "plot_result", "plot_sweep", "hoist_interval", "title"]
 
-RESULT_PLOTS = ("support_loads", "boom_deflection", "load_sway", "rope_force", "stability_margin")
+RESULT_PLOTS = ("support_loads", "boom_deflection", "load_sway", "rope_force", "stability_margin",
+                "ground_pressure")
+DPI = 150
+SUPPORT_NAMES = ("front left", "front right", "rear left", "rear right")
+SUPPORT_STYLE = ({"color": "tab:blue", "ls": "-"}, {"color": "tab:orange", "ls": "--"},
+                 {"color": "tab:green", "ls": "-"}, {"color": "tab:red", "ls": "--"})
+
+
+def title(what: str, name: str = "") -> str:
+    """``<quantity> - <run name>``: the one title scheme of every plot."""
+    return f"{what} - {name}" if name else what
 
 
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     return path
 
 
-def _axes(title, ylabel):
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.set_title(title)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.3)
-    return fig, ax
+def hoist_interval(result: np.ndarray, threshold: float = 0.05) -> tuple[float, float]:
+    """(start, stop) of the winch motion [s]: the unstretched rope length (or, with a
+    rigid rope, q13) changing faster than ``threshold`` times its largest rate (and
+    1 mm/s); nan where not found."""
+    t = result["time"]
+    names = result.dtype.names
+    if len(t) < 3:
+        return math.nan, math.nan
+    series = None
+    if "hoist.rope_unstretched" in names and np.ptp(result["hoist.rope_unstretched"]) > 1e-6:
+        series = result["hoist.rope_unstretched"]
+    elif "q[13]" in names:
+        series = result["q[13]"]
+    if series is None:
+        return math.nan, math.nan
+    rate = np.abs(np.gradient(series, t))
+    moving = rate > max(1e-3, threshold * rate.max())
+    idx = np.flatnonzero(moving)
+    if len(idx) == 0:
+        return math.nan, math.nan
+    start = float(t[max(idx[0] - 1, 0)])
+    stop = float(t[min(idx[-1] + 1, len(t) - 1)]) if idx[-1] < len(t) - 2 else math.nan
+    return start, stop
 
 
-def plot_result(result: np.ndarray, out_dir, title: str = "") -> list[Path]:
-    """Support loads, boom deflection, load sway, rope force and stability margin.
+def _mark_hoist(ax, hoist, label=True):
+    start, stop = hoist
+    if math.isfinite(start):
+        ax.axvline(start, color="black", ls="-.", lw=1.0, label="hoist start" if label else None)
+    if math.isfinite(stop):
+        ax.axvline(stop, color="black", ls=(0, (6, 3)), lw=1.0, label="hoist stop" if label else None)
 
-    Returns the paths of the PNG files written to ``out_dir``.
+
+def _delta_axis(ax, ref: float, label: str):
+    """Right-hand axis reading the change from ``ref`` (same scale as the left)."""
+    sec = ax.secondary_yaxis("right", functions=(lambda y: y - ref, lambda d: d + ref))
+    sec.set_ylabel(label)
+    return sec
+
+
+def _figure(n_rows: int, heading: str, warning: str = ""):
+    fig, axs = plt.subplots(n_rows, 1, figsize=(9, 2.9 * n_rows + 0.6), sharex=True, squeeze=False)
+    axs = axs[:, 0]
+    fig.suptitle(heading, fontsize=12)
+    if warning:
+        fig.text(0.5, 0.005, warning, ha="center", va="bottom", color="red", fontsize=10, weight="bold")
+    for ax in axs:
+        ax.grid(True, alpha=0.3)
+    axs[-1].set_xlabel("time [s]")
+    return fig, axs
+
+
+def _has(result, *names):
+    return all(n in result.dtype.names for n in names)
+
+
+def _support_loads(r, t, name, hoist, warning):
+    fig, axs = _figure(2, title("Support loads", name), warning)
+    for ax, pair, where in zip(axs, ((0, 1), (2, 3)), ("front supports", "rear supports")):
+        for i in pair:
+            f = r[f"S{i}.force"] / 1e3
+            ax.plot(t, f, lw=1.3, label=f"S{i} {SUPPORT_NAMES[i]}", **SUPPORT_STYLE[i])
+            ax.axhline(f[0], color=SUPPORT_STYLE[i]["color"], ls=":", lw=0.9)
+        ref = float(np.mean([r[f"S{i}.force"][0] for i in pair]) / 1e3)
+        lo = min(r[f"S{i}.force"].min() for i in pair) / 1e3
+        if lo < 0.1 * ref:
+            ax.axhline(0.0, color="red", lw=1.0, label="lift-off (0 kN)")
+        ax.set_ylabel(f"{where}\nload [kN]")
+        _delta_axis(ax, ref, "change from static\n(mean of the pair) [kN]")
+        _mark_hoist(ax, hoist, label=ax is axs[0])
+        ax.plot([], [], color="0.3", ls=":", lw=0.9, label="static value (t = 0)")
+        ax.legend(fontsize=8, loc="best", ncol=2)
+    return fig
+
+
+def _boom(r, t, name, hoist, warning):
+    fig, axs = _figure(2, title("Boom tip elastic deflection", name), warning)
+    for ax, col, label in ((axs[0], "boom.deflection_vertical", "in the luffing plane\n(dip q8 x L) [mm]"),
+                           (axs[1], "boom.deflection_horizontal", "in the slewing plane\n(q7 x L) [mm]")):
+        y = r[col] * 1e3
+        ax.plot(t, y, color="tab:blue", lw=1.3)
+        ax.axhline(y[0], color="0.3", ls=":", lw=0.9, label="static value (t = 0)")
+        ax.set_ylabel(label)
+        _delta_axis(ax, float(y[0]), "change [mm]")
+        _mark_hoist(ax, hoist)
+        ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def _dominant_frequency(t, y):
+    if len(t) < 16:
+        return math.nan
+    y = y - y.mean()
+    spec = np.abs(np.fft.rfft(y * np.hanning(len(y))))
+    freq = np.fft.rfftfreq(len(y), t[1] - t[0])
+    spec[0] = 0.0
+    return float(freq[int(np.argmax(spec))]) if spec.max() > 0 else math.nan
+
+
+def _sway(r, t, name, hoist, warning):
+    fig, axs = _figure(2, title("Load sway angles", name), warning)
+    g = 9.81
+    for ax, col, label in ((axs[0], "q[9]", "in the boom plane\nq9 [deg]"),
+                           (axs[1], "q[10]", "across the boom plane\nq10 [deg]")):
+        y = np.degrees(r[col])
+        ax.plot(t, y, color="tab:purple", lw=1.2)
+        ax.set_ylabel(label)
+        _mark_hoist(ax, hoist)
+        note = []
+        f = _dominant_frequency(t, y)
+        if math.isfinite(f) and np.ptp(y) > 1e-6:
+            note.append(f"dominant frequency {f:.2f} Hz")
+        if col == "q[9]" and "S2.force" in r.dtype.names:
+            fs = _dominant_frequency(t, r["S2.force"])
+            if math.isfinite(fs):
+                note.append(f"support loads {fs:.2f} Hz")
+        if "q[13]" in r.dtype.names:
+            length = float(np.median(r["q[13]"]))
+            note.append(f"pendulum sqrt(g/l)/2pi at l = {length:.1f} m: {math.sqrt(g / length) / (2 * math.pi):.2f} Hz")
+        if note:
+            ax.text(0.01, 0.97, "; ".join(note), transform=ax.transAxes, va="top", fontsize=8,
+                    bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
+    axs[1].text(0.01, 0.03, "sway at the support loads' frequency: the boom top moves with the crane's "
+                "rocking on its supports; the free pendulum is slower", transform=axs[1].transAxes, fontsize=7.5,
+                color="0.3")
+    return fig
+
+
+def _rope(r, t, name, hoist, warning, hook_load):
+    fig, axs = _figure(1, title("Rope force on the hook", name), warning)
+    ax = axs[0]
+    f = r["rope.force"] / 1e3
+    ax.plot(t, f, color="tab:blue", lw=1.3, label="rope force")
+    ax.set_ylabel("rope force [kN]")
+    _mark_hoist(ax, hoist)
+    k = int(np.argmax(f))
+    if hook_load and hook_load > 0:
+        w = hook_load / 1e3
+        ax.axhline(w, color="0.3", ls=":", lw=1.0, label=f"static hook load {w:.2f} kN")
+        sec = ax.secondary_yaxis("right", functions=(lambda y: y / w, lambda p: p * w))
+        sec.set_ylabel("dynamic factor F / static hook load [1]")
+        ax.annotate(f"peak {f[k]:.2f} kN = {f[k] / w:.3f} x static", (t[k], f[k]), xytext=(10, -14),
+                    textcoords="offset points", fontsize=8)
+    ax.plot(t[k], f[k], "v", color="tab:red")
+    ax.legend(fontsize=8, loc="lower right")
+    return fig
+
+
+def _margin(r, t, name, hoist, warning):
+    fig, axs = _figure(1, title("Stability margin", name), warning)
+    ax = axs[0]
+    ax.plot(t, r["stability.margin"], color="tab:green", lw=1.3, label="margin")
+    ax.axhline(0.0, color="red", lw=1.0, label="0: a support lifts off")
+    ax.axhline(r["stability.margin"][0], color="0.3", ls=":", lw=0.9, label="static value (t = 0)")
+    ax.set_ylabel("smallest support load /\n(total weight / 4) [1]")
+    ax.set_ylim(min(-0.05, r["stability.margin"].min() - 0.05), max(1.05, r["stability.margin"].max() + 0.05))
+    _mark_hoist(ax, hoist)
+    zoom = ax.inset_axes([0.1, 0.6, 0.45, 0.3])       # the dynamics on their own scale
+    zoom.plot(t, r["stability.margin"], color="tab:green", lw=1.0)
+    zoom.axhline(r["stability.margin"][0], color="0.3", ls=":", lw=0.9)
+    zoom.set_title("zoom", fontsize=7, pad=2)
+    zoom.tick_params(labelsize=7)
+    zoom.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def _pressure(r, t, name, hoist, warning, allowable):
+    fig, axs = _figure(1, title("Ground bearing pressure under the supports", name), warning)
+    ax = axs[0]
+    for i in range(4):
+        ax.plot(t, r[f"S{i}.pressure"] / 1e3, lw=1.3, label=f"S{i} {SUPPORT_NAMES[i]}", **SUPPORT_STYLE[i])
+    if allowable:
+        ax.axhline(allowable / 1e3, color="red", lw=1.0, label=f"allowable {allowable / 1e3:g} kPa")
+    ax.set_ylabel("pressure [kPa]")
+    _mark_hoist(ax, hoist)
+    ax.legend(fontsize=8, loc="best", ncol=2)
+    return fig
+
+
+def plot_result(result: np.ndarray, out_dir, title: str = "", hook_load: float | None = None,
+                warning: str = "", allowable_pressure: float | None = None) -> list[Path]:
+    """The result plots whose columns ``result`` has; returns the PNG paths in ``out_dir``.
+
+    ``hook_load`` [N] draws the static hook load and the dynamic-factor axis on the rope
+    plot; ``warning`` (e.g. "STATICALLY UNSTABLE ...") is printed in red on every plot;
+    ``allowable_pressure`` [Pa] is drawn on the ground-pressure plot.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    t = result["time"]
-    prefix = f"{title}: " if title else ""
-    paths = []
-
-    fig, ax = _axes(prefix + "support loads", "force [kN]")
-    for i, where in enumerate(("front left", "front right", "rear left", "rear right")):
-        ax.plot(t, result[f"S{i}.force"] / 1e3, label=f"S{i} ({where})")
-    ax.axhline(0.0, color="red", ls="--", lw=1, label="lift-off")
-    ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "support_loads.png"))
-
-    fig, ax = _axes(prefix + "boom tip deflection", "deflection [mm]")
-    ax.plot(t, result["boom.deflection_vertical"] * 1e3, label="vertical (q8 L)")
-    ax.plot(t, result["boom.deflection_horizontal"] * 1e3, label="horizontal (q7 L)")
-    ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "boom_deflection.png"))
-
-    fig, ax = _axes(prefix + "load sway", "angle [deg]")
-    ax.plot(t, np.degrees(result["q[9]"]), label="q9 (boom plane)")
-    ax.plot(t, np.degrees(result["q[10]"]), label="q10 (normal to it)")
-    ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "load_sway.png"))
-
-    fig, ax = _axes(prefix + "rope force", "force [kN]")
-    ax.plot(t, result["rope.force"] / 1e3)
-    paths.append(_save(fig, out / "rope_force.png"))
-
-    fig, ax = _axes(prefix + "stability margin", "margin [1]")
-    ax.plot(t, result["stability.margin"])
-    ax.axhline(0.0, color="red", ls="--", lw=1, label="lift-off")
-    ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "stability_margin.png"))
-    return paths
+    r, t = result, result["time"]
+    hoist = hoist_interval(r)
+    name = title
+    jobs = []
+    if _has(r, *(f"S{i}.force" for i in range(4))):
+        jobs.append(("support_loads", lambda: _support_loads(r, t, name, hoist, warning)))
+    if _has(r, "boom.deflection_vertical", "boom.deflection_horizontal"):
+        jobs.append(("boom_deflection", lambda: _boom(r, t, name, hoist, warning)))
+    if _has(r, "q[9]", "q[10]"):
+        jobs.append(("load_sway", lambda: _sway(r, t, name, hoist, warning)))
+    if _has(r, "rope.force"):
+        jobs.append(("rope_force", lambda: _rope(r, t, name, hoist, warning, hook_load)))
+    if _has(r, "stability.margin"):
+        jobs.append(("stability_margin", lambda: _margin(r, t, name, hoist, warning)))
+    if _has(r, *(f"S{i}.pressure" for i in range(4))):
+        jobs.append(("ground_pressure", lambda: _pressure(r, t, name, hoist, warning, allowable_pressure)))
+    if not jobs:
+        raise ValueError("no crane outputs to plot (expected e.g. S0.force, rope.force, q[9])")
+    return [_save(make(), out / f"{stem}.png") for stem, make in jobs]
 
 
-def plot_sweep(table: np.ndarray, out_dir) -> list[Path]:
-    """Tipping load and rated load against radius per boom length; minimum dynamic support load."""
+def plot_sweep(table: np.ndarray, out_dir, name: str = "sweep") -> list[Path]:
+    """Tipping and rated load against radius per boom length; minimum dynamic support load.
+
+    Statically unstable cases (``statically_stable`` 0) are drawn as red crosses and named
+    in the legend.
+    """
+    from truck_crane.stability import RATED_FRACTION
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -85,25 +269,34 @@ def plot_sweep(table: np.ndarray, out_dir) -> list[Path]:
     ref = np.ones(len(table), bool)
     for n in other:
         ref &= table[n] == table[n][0]
+    mode = int(table["support.mode"][0]) if "support.mode" in names else 0
+    unstable = table["statically_stable"] == 0 if "statically_stable" in names else np.zeros(len(table), bool)
 
-    def per_length(column, ylabel, title, name, scale=1e-3, subset=ref):
-        fig, ax = plt.subplots(figsize=(8, 4.5))
+    def per_length(column, ylabel, what, stem, scale=1e-3, zero_line=False):
+        fig, ax = plt.subplots(figsize=(9, 5))
         for L in lengths:
-            rows = table[subset & ((table["boom.length_start"] == L) if L is not None else True)]
+            sel = ref & ((table["boom.length_start"] == L) if L is not None else True)
+            rows = table[sel]
             order = np.argsort(rows["radius"])
-            ax.plot(rows["radius"][order], rows[column][order] * scale, "o-", ms=3,
-                    label=f"L = {L:g} m" if L is not None else None)
+            ax.plot(rows["radius"][order], rows[column][order] * scale, "o-", ms=4,
+                    label=f"boom {L:g} m" if L is not None else None)
+        bad = table[unstable & ref]
+        if len(bad):
+            ax.plot(bad["radius"], np.nan_to_num(bad[column]) * scale, "x", color="red", ms=11, mew=2.5,
+                    label=f"statically unstable ({len(bad)} case{'s' if len(bad) > 1 else ''}: load > tipping load)")
+        if zero_line:
+            ax.axhline(0.0, color="red", lw=1.0, label="0: a support lifts off")
         ax.set_xlabel("working radius [m]")
         ax.set_ylabel(ylabel)
-        ax.set_title(title)
+        ax.set_title(title(what, name))
         ax.grid(True, alpha=0.3)
-        if lengths[0] is not None:
-            ax.legend(fontsize=8)
-        paths.append(_save(fig, out / name))
+        ax.legend(fontsize=8)
+        paths.append(_save(fig, out / stem))
 
-    per_length("tipping_load", "tipping load [t]", "Static tipping load", "tipping_load.png")
-    per_length("rated_load", "rated load [t]", "Rated load chart (85 % outriggers / 75 % tyres of tipping)",
-               "rated_load_chart.png")
-    per_length("min_dynamic_support", "min support load [kN]",
-               "Minimum support load during the slack-rope lift (case 3, 0.25 m/s)", "min_dynamic_support.png")
+    per_length("tipping_load", "static tipping load [t]", "Static tipping load", "tipping_load.png")
+    per_length("rated_load", "rated load [t]",
+               f"Rated load, {100 * RATED_FRACTION[mode]:.0f} % of the tipping load "
+               f"({'tyres' if mode else 'outriggers'})", "rated_load_chart.png")
+    per_length("min_dynamic_support", "smallest support load [kN]",
+               "Smallest support load during the slack-rope lift", "min_dynamic_support.png", zero_line=True)
     return paths

@@ -2,16 +2,56 @@
 
 Rows are written as they are computed and flushed, so an interrupted run leaves a
 valid, truncated file.  Numbers are written with 17 significant digits: reading a
-file back gives the computed values exactly.
+file back gives the computed values exactly.  Booleans are 0/1.
+
+Units: next to ``NAME.csv`` the writer puts ``NAME.units.json``, a JSON object
+``{"columns": {column: {"unit": ..., "description": ...}}}`` with the SI unit of every
+column (``"1"`` for ratios and flags), so that the CSV itself stays a plain table any
+tool reads.
+
+:func:`read_csv` reads our CSVs, fmpy's (``fmpy.util.write_csv``, ``fmpy simulate
+--output-file``: quoted names, ``True``/``False``) and the SSP runner's (``Component.
+variable`` names: the component whose columns are crane outputs is taken, its prefix
+dropped).
 """
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CsvWriter", "read_csv"]
+__all__ = ["CsvWriter", "read_csv", "units_path", "write_units", "read_units", "output_units"]
+
+
+def units_path(csv_path) -> Path:
+    """``NAME.units.json`` beside ``NAME.csv``."""
+    p = Path(csv_path)
+    return p.with_name(p.stem + ".units.json")
+
+
+def write_units(csv_path, columns: dict) -> Path:
+    """Write the sidecar of ``csv_path``: ``columns`` maps name -> (unit, description)."""
+    data = {"csv": Path(csv_path).name,
+            "columns": {n: {"unit": u, "description": d} for n, (u, d) in columns.items()}}
+    path = units_path(csv_path)
+    path.write_text(json.dumps(data, indent=1) + "\n")
+    return path
+
+
+def read_units(csv_path) -> dict:
+    """name -> unit from the sidecar of ``csv_path`` (empty if there is none)."""
+    path = units_path(csv_path)
+    if not path.is_file():
+        return {}
+    return {n: c["unit"] for n, c in json.loads(path.read_text())["columns"].items()}
+
+
+def output_units() -> dict:
+    """(unit, description) of ``time`` and every crane output."""
+    from truck_crane.signals import OUTPUTS
+    return {"time": ("s", "Simulation time"), **{s.name: (s.unit, s.description) for s in OUTPUTS}}
 
 
 class CsvWriter:
@@ -24,10 +64,12 @@ class CsvWriter:
         Column names, ``time`` first.
     """
 
-    def __init__(self, path, names):
+    def __init__(self, path, names, units: dict | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.names = list(names)
+        if units is not None:      # name -> (unit, description); columns without one: ""
+            write_units(self.path, {n: units.get(n, ("", "")) for n in self.names})
         self.rows = 0
         self._file = open(self.path, "w", newline="")
         self._file.write(",".join(self.names) + "\n")
@@ -57,10 +99,47 @@ class CsvWriter:
         return False
 
 
-def read_csv(path) -> np.ndarray:
-    """A result CSV as a structured array (float fields named by the header)."""
+def _number(text: str) -> float:
+    t = text.strip()
+    if t in ("True", "true"):
+        return 1.0
+    if t in ("False", "false"):
+        return 0.0
+    return float(t) if t else float("nan")
+
+
+def _crane_names(names: list[str]) -> list[str]:
+    """Column names with the crane component's prefix dropped (SSP runner CSVs)."""
+    from truck_crane.signals import OUTPUT_INDEX
+    if sum(n in OUTPUT_INDEX for n in names) > 0:
+        return names
+    counts = {}
+    for n in names:
+        prefix, _, rest = n.partition(".")
+        if rest in OUTPUT_INDEX:
+            counts[prefix] = counts.get(prefix, 0) + 1
+    if not counts:
+        return names
+    crane = max(counts, key=counts.get)
+    return [n[len(crane) + 1:] if n.startswith(crane + ".") and n[len(crane) + 1:] in OUTPUT_INDEX else n
+            for n in names]
+
+
+def read_csv(path, crane_names: bool = False) -> np.ndarray:
+    """A result CSV as a structured array (float fields named by the header).
+
+    ``crane_names`` renames ``Component.output`` columns of an SSP runner CSV to the
+    crane's output names (the component with the most of them).
+    """
     with open(path, newline="") as f:
         reader = csv.reader(f)
-        names = next(reader)
-        rows = [tuple(map(float, r)) for r in reader if r]
+        names = [n.strip() for n in next(reader)]
+        rows = [tuple(map(_number, r)) for r in reader if r]
+    if crane_names:
+        names = _crane_names(names)
+    if len(set(names)) != len(names):
+        raise ValueError("repeated column names")
+    bad = [i for i, r in enumerate(rows) if len(r) != len(names)]
+    if bad:
+        raise ValueError(f"row {bad[0] + 2} has {len(rows[bad[0]])} values for {len(names)} columns")
     return np.array(rows, dtype=[(n, float) for n in names])

@@ -38,6 +38,7 @@ class LiftSummary:
     tipping_load: float            # kg, static tipping load (nan: not computed)
     peak_pad_pressure: float = math.nan   # Pa (nan: not in the result)
     peak_pad: str = ""
+    allowable_pressure: float = math.nan   # Pa, ground.allowable_pressure
 
     @property
     def statically_unstable(self) -> bool:
@@ -59,7 +60,9 @@ class LiftSummary:
                f"load clear of ground   {clear}",
                f"support lift-off       {'yes' if self.lift_off else 'no':>10}"]
         if math.isfinite(self.peak_pad_pressure):
-            out.append(f"peak pad pressure      {self.peak_pad_pressure / 1e3:10.1f} kPa ({self.peak_pad})")
+            over = self.peak_pad_pressure > self.allowable_pressure
+            out.append(f"peak ground pressure   {self.peak_pad_pressure / 1e3:10.1f} kPa ({self.peak_pad}; allowable "
+                       f"{self.allowable_pressure / 1e3:g} kPa{': EXCEEDED' if over else ''})")
         if math.isfinite(self.tipping_load):
             share = 100 * self.load_mass / self.tipping_load if self.tipping_load > 0 else math.inf
             verdict = ("STATICALLY UNSTABLE: the load exceeds the tipping load" if self.statically_unstable
@@ -103,4 +106,5 @@ def summarize(result: np.ndarray, parameters: dict | None = None, tipping: bool 
         pad, pad_name = pads[j], f"S{j}"
     return LiftSummary(peaks[i], f"S{i}", float(min(result[f"S{k}.force"].min() for k in range(4))),
                        float(result["stability.margin"].min()), peak_rope, w, peak_rope / w, bool(lifted),
-                       lift_off_time(result), float(p["load.mass"]), float(tip), pad, pad_name)
+                       lift_off_time(result), float(p["load.mass"]), float(tip), pad, pad_name,
+                       float(p["ground.allowable_pressure"]))

@@ -259,9 +259,24 @@ def table_array(rows: list[dict]) -> np.ndarray:
     return np.array([tuple(float(r[n]) for n in names) for r in rows], dtype=[(n, float) for n in names])
 
 
+#: unit and meaning of the result columns of a sweep table (the sidecar units file)
+RESULT_UNITS = {
+    "radius": ("m", "Working radius: slewing axis to the hanging load (unloaded hook when no equilibrium)"),
+    "statically_stable": ("1", "1 if the load mass is at most the static tipping load"),
+    **{f"S{i}.static": ("N", f"Static load on support S{i}, load hanging (nan: no equilibrium)") for i in range(4)},
+    "tipping_load": ("kg", "Static tipping load (largest load mass held statically)"),
+    "rated_load": ("kg", "Rated load: RATED_FRACTION of the tipping load (85 % outriggers, 75 % tyres)"),
+    "min_dynamic_support": ("N", "Smallest support load during the slack-rope lift"),
+    "dynamic_lift_off": ("1", "1 if a support lifted off during the lift"),
+    "load_clear_at": ("s", "Time the load left the ground in the lift (nan: never)"),
+}
+
+
 def write_table(rows, path) -> Path:
     names = list(rows[0])
-    with CsvWriter(path, names) as w:
+    units = {n: (PARAMETERS[n].unit, PARAMETERS[n].description) for n in names if n in PARAMETERS}
+    units.update(RESULT_UNITS)
+    with CsvWriter(path, names, units) as w:
         for r in rows:
             w.write([r[n] for n in names])
     return Path(path)
