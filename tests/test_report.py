@@ -33,12 +33,28 @@ def test_writes_report_figures_and_parameter_table(report):
     assert numbers["meta"]["short"] is True
 
 
-def test_table1_case1_maxima_within_10_percent_of_paper(report):
+def test_table1_case1_within_10_percent_of_paper(report):
     _, n = report
-    errors = n["table1"]["case1_max_rel_error"]
-    assert set(errors) == {"q[7]", "q[8]", "q[14]"}
+    errors = n["table1"]["case1_rel_error"]
+    assert set(errors) == {"q8 max", "q8 min", "q14 max", "q14 min"}
     for name, e in errors.items():
         assert abs(e) < 0.10, (name, e)
+    assert len(n["table1"]["targets"]) == 10 and len(n["table1"]["readings"]) == 6
+
+
+def test_modal_damping_within_the_stated_ranges_on_outriggers(report):
+    _, n = report
+    tables = {k: v for k, v in n["modes"]["modal_damping"].items() if k.startswith("outriggers")}
+    assert len(tables) == 2
+    for label, rows in tables.items():
+        kinds = [r["kind"] for r in rows]
+        assert kinds.count("slewing bearing") == 1 and kinds.count("structural") >= 8, label
+        for r in rows:
+            assert r["f"] < 100.0
+            if r["kind"] == "slewing bearing":
+                assert 0.02 <= r["zeta"] <= 0.05, (label, r)
+            elif r["kind"] == "structural":
+                assert 0.01 <= r["zeta"] <= 0.10, (label, r)
 
 
 def test_energy_balance_closes(report):

@@ -1,13 +1,16 @@
-"""The paper's Table 1 lifts: calibrated case 1, predicted case 3, step-size convergence,
-and lift-off without NaN."""
+"""The paper's Table 1: its own idealization (case I calibrated, case II predicted, the
+targets of the report), the calibration reproducing the defaults; the physical lifts
+(case 1 tight, case 3 slack), step-size convergence and lift-off without NaN."""
 import math
 
 import numpy as np
 import pytest
 
 from truck_crane.api import run_scenario
-from truck_crane.calibration import PAPER_CASE1_MAX
-from truck_crane.scenarios import overload_liftoff, table1_case
+from crane_report.table1 import TARGETS_II, paper_targets
+from truck_crane.calibration import PAPER_CASE1, calibrate
+from truck_crane.parameters import PARAMETERS
+from truck_crane.scenarios import PAPER_HOIST_SPEED, overload_liftoff, paper_case, table1_case
 from truck_crane.signals import OUTPUTS
 
 
@@ -16,10 +19,50 @@ def table1():
     return {c: run_scenario(table1_case(c)) for c in (1, 2, 3)}
 
 
-def test_case1_maxima_within_10_percent_of_paper(table1):
-    r = table1[1]
-    for name, paper in PAPER_CASE1_MAX.items():
-        assert abs(r[name].max() / paper - 1) < 0.10, (name, r[name].max(), paper)
+@pytest.fixture(scope="module")
+def targets():
+    return paper_targets({"I": run_scenario(paper_case(1)), "II": run_scenario(paper_case(2))})
+
+
+def test_paper_case1_calibrated_within_10_percent(targets):
+    case1 = {k: t for k, t in targets.items() if k.endswith("case I")}
+    assert len(case1) == 4
+    for k, t in case1.items():
+        assert t["role"] == "calibrated" and abs(t["error"]) <= 0.10, (k, t)
+
+
+# Case II predictions that the model does not meet (measured -15.3 %, -16.3 %, -17.4 %,
+# +18.1 %; validation.md section 1.1): strict, so a change that meets them shows.
+UNMET = {"q8 max, case II", "q8 max ratio II/I", "q8 amplitude ratio II/I",
+         "boom length / max deflection, case II"}
+
+
+@pytest.mark.parametrize("key", [
+    pytest.param(k, marks=pytest.mark.xfail(strict=True, reason="predicted value outside the target; "
+                                            "reported in validation.md")) if k in UNMET else k
+    for k, _, _ in TARGETS_II])
+def test_paper_case2_prediction_within_its_target(targets, key):
+    t = targets[key]
+    assert t["role"] == "predicted"
+    assert abs(t["error"]) <= t["tolerance"], t
+
+
+def test_paper_case2_misses_are_near_their_targets(targets):
+    """The unmet predictions miss by a few points, not by a different physics."""
+    for k in UNMET:
+        assert abs(targets[k]["error"]) < 0.20, (k, targets[k])
+
+
+def test_calibration_reproduces_the_defaults():
+    """python -m truck_crane.calibration, started 10 % off, returns the shipped values."""
+    ei, c14 = PARAMETERS["boom.EI_vertical"].value, PARAMETERS["bearing.stiffness"].value
+    fit = calibrate(start=(1.1 * ei, 0.9 * c14, 0.9 * PAPER_HOIST_SPEED), log=lambda *a: None)
+    assert fit["boom.EI_vertical"] == pytest.approx(ei, rel=0.01)
+    assert fit["bearing.stiffness"] == pytest.approx(c14, rel=0.01)
+    assert fit["hoist_speed"] == pytest.approx(PAPER_HOIST_SPEED, rel=0.01)
+    assert 0.1 <= fit["hoist_speed"] <= 1.0
+    assert set(fit["residuals"]) == set(PAPER_CASE1)
+    assert PARAMETERS["boom.EI_horizontal"].value == pytest.approx(2 * ei, rel=1e-3)
 
 
 def test_slack_rope_lift_loads_the_crane_more_than_the_tight_one(table1):

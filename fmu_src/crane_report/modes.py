@@ -7,7 +7,7 @@ import time
 import numpy as np
 import scipy.linalg
 
-from truck_crane.linearize import dominant_mode, natural_modes
+from truck_crane.linearize import damped_modes, dominant_mode, natural_modes
 from truck_crane.model import GAP_MID
 from truck_crane.simulator import CraneSimulator
 
@@ -64,6 +64,45 @@ def _modal_table(model, x):
     return rows
 
 
+PENDULUM = (9, 10)          # load sway: a rigid-body pendulum, no structural damping
+STRUCTURAL_RANGE = (0.01, 0.10)
+BEARING_RANGE = (0.02, 0.05)
+DAMPING_CONFIGS = (("outriggers, 3 t hanging, elastic rope (default)", {}),
+                   ("outriggers, paper case I (rigid rope)", {"hoist.mode": 0}),
+                   ("tyres, 3 t hanging", {"support.mode": 1}))
+
+
+def modal_damping(params: dict) -> list[dict]:
+    """Damped modes below 100 Hz with their ratio of critical and whether it lies in the
+    stated range (structural 1-10 %, bearing mode 2-5 %; load sway not judged)."""
+    sim = static(params)
+    rows = []
+    bearing_seen = False
+    for f, z, c, share in damped_modes(sim.model, sim.x):
+        if f >= 100.0:
+            continue
+        if c in PENDULUM:
+            kind, rng = "load sway (pendulum)", None
+        elif c == 14 and not bearing_seen:
+            kind, rng, bearing_seen = "slewing bearing", BEARING_RANGE, True
+        else:
+            kind, rng = "structural", STRUCTURAL_RANGE
+        rows.append({"f": f, "zeta": z, "coordinate": c, "share": share, "kind": kind,
+                     "range": rng, "ok": None if rng is None else rng[0] <= z <= rng[1]})
+    return rows
+
+
+def _damping_markdown(tables) -> str:
+    out = []
+    for label, rows in tables.items():
+        body = [[i + 1, g(r["f"], 4), f"{100 * r['zeta']:.2f} %", f"q{r['coordinate']} ({Q_LABEL.get(r['coordinate'], '')})",
+                 r["kind"], "-" if r["range"] is None else f"{100 * r['range'][0]:g}-{100 * r['range'][1]:g} %",
+                 "-" if r["ok"] is None else ("yes" if r["ok"] else "**no**")] for i, r in enumerate(rows)]
+        out.append(f"{label}:\n\n" + md_table(["#", "f [Hz]", "damping ratio", "dominant coordinate", "kind",
+                                                  "stated range", "in range"], body))
+    return "\n\n".join(out)
+
+
 def section_modes(ctx: Context) -> Section:
     t0 = time.perf_counter()
     comp, numbers = [], {"closed_form": {}}
@@ -118,6 +157,8 @@ def section_modes(ctx: Context) -> Section:
     rows = _modal_table(sim.model, sim.x)
     numbers["ad16_modes_Hz"] = [{"f": f, "coordinate": c, "share": s} for f, c, s in rows]
     spec = [[i + 1, g(f, 4), f"q{c} ({Q_LABEL.get(c, '')})", f"{100 * s:.0f} %"] for i, (f, c, s) in enumerate(rows)]
+    damping = {label: modal_damping(p) for label, p in DAMPING_CONFIGS}
+    numbers["modal_damping"] = damping
     md = f"""`truck_crane.linearize.natural_modes`: eigenvalues of K q = w^2 M q, with K the
 central-difference Jacobian of the generalized forces and M the mass matrix, about the
 static state (contacts as they are there).
@@ -137,5 +178,18 @@ The AD-16 crane as parametrized (Table 1 configuration, 3 t hanging, elastic rop
 all modes of the free coordinates with the coordinate of the largest kinetic share:
 
 {md_table(["#", "f [Hz]", "dominant coordinate", "its kinetic share"], spec)}
+
+### Modal damping
+
+Damping ratio of every mode below 100 Hz, from the eigenvalues lambda of the damped
+first-order linearization about the static state (`truck_crane.linearize.damped_modes`:
+zeta = -Re(lambda) / |lambda|), with the coordinate of the largest kinetic share. The
+dampers are the ones the model has (stiffness-proportional damping of chassis, boom and
+bearing, support and luffing-cylinder dampers, rope damping); their values were chosen
+so that every structural mode lies within 1-10 % of critical and the slewing-bearing
+mode within 2-5 %. The load sway modes are a rigid-body pendulum: nothing structural
+damps them (air drag is not modelled), so they are listed but not judged.
+
+{_damping_markdown(damping)}
 """
     return Section("modes", "Natural frequencies", md, numbers, time.perf_counter() - t0)

@@ -1,5 +1,7 @@
-"""Paper Table 1 (lift cases I and II), Figures 3-5, boom length over tip deflection,
-and the elastic rope against the paper's rigid rope."""
+"""Paper Table 1 on the paper's own terms (impact load, rigid rope, velocity-step hoist,
+q8 from the unloaded boom), the physical lift beside it, the readings of slew 0 and
+the support numbering, boom length over tip deflection, and the elastic rope against
+the paper's rigid rope."""
 from __future__ import annotations
 
 import math
@@ -8,9 +10,12 @@ import time
 import matplotlib.pyplot as plt
 import numpy as np
 
-from truck_crane.calibration import FITTED, PAPER_CASE1_MAX
+from truck_crane.calibration import FITTED, PAPER_CASE1, SPEED_RANGE, calibrate, stiffness_overrides
+from truck_crane.linearize import damped_modes
+from truck_crane.simulator import CraneSimulator
 from truck_crane.parameters import PARAMETERS
-from truck_crane.scenarios import HOIST_SPEED, HOIST_START, HOIST_STOP, slew_90, table1_case
+from truck_crane.scenarios import (HOIST_SPEED, HOIST_START, HOIST_STOP, PAPER_DURATION, PAPER_HOIST_SPEED,
+                                   paper_case, slew_90, table1_case)
 
 from .context import Context, Section, g, md_table
 from .references import (PAPER_L_OVER_DEFLECTION, PAPER_Q0_MIN, PAPER_Q1_MIN, PAPER_RATIO_AMPL,
@@ -18,137 +23,355 @@ from .references import (PAPER_L_OVER_DEFLECTION, PAPER_Q0_MIN, PAPER_Q1_MIN, PA
 
 COORDS = ("q[7]", "q[8]", "q[14]")
 UNIT = {"q[7]": "rad", "q[8]": "rad", "q[14]": "deg"}
-CASES = {"I": 1, "II": 3}          # paper case -> model lift case
+# the model output that is the paper's coordinate: q8 from the unloaded boom
+SOURCE = {"q[7]": "q[7]", "q[8]": "boom.dip_vertical_paper", "q[14]": "q[14]"}
+PHYSICAL = {"I": 1, "II": 3}       # paper case -> model lift case of the physical lift
+# Targets of the paper comparison: (key, paper value, relative tolerance)
+TARGETS_II = (("q8 max, case II", 0.02221, 0.15), ("q8 max ratio II/I", 1.46, 0.15),
+              ("q8 amplitude ratio II/I", 2.62, 0.15), ("q14 max ratio II/I", 1.23, 0.25),
+              ("q14 amplitude ratio II/I", 1.96, 0.25), ("boom length / max deflection, case II", 45.0, 0.15))
+# Readings of the paper's slew 0 and support numbering (none is fixed by its text):
+# (label, slew.angle_start, model support shown as the paper's S0, as its S1)
+READINGS = (("project's reading: boom over the rear, S0/S1 front left/right", 0.0, 0, 1),
+            ("slew 0 = boom over the front", math.pi, 0, 1),
+            ("slew 0 = boom to the right (over S1, S3)", math.pi / 2, 0, 1),
+            ("slew 0 = boom to the left (over S0, S2)", -math.pi / 2, 0, 1),
+            ("S1 = rear left (supports numbered along a side)", 0.0, 0, 2),
+            ("S1 = rear right (supports numbered diagonally)", 0.0, 0, 3))
 
 
 def durations(ctx: Context) -> dict:
     return {"table1": 5.0 if ctx.short else 10.0, "slew": 12.0 if ctx.short else 30.0}
 
 
+def paper_runs(ctx: Context) -> dict:
+    """The paper's two runs (cheap: both cases in well under a second)."""
+    return {"I": ctx.run("paper_case1", paper_case(1)), "II": ctx.run("paper_case2", paper_case(2))}
+
+
 def table1_runs(ctx: Context) -> dict:
+    """The physical lifts: elastic rope, winch ramped, load hanging (I) or on the ground (II)."""
     d = durations(ctx)["table1"]
-    return {c: ctx.run(f"table1_case{m}", table1_case(m, duration=d)) for c, m in CASES.items()}
+    return {c: ctx.run(f"table1_case{m}", table1_case(m, duration=d)) for c, m in PHYSICAL.items()}
 
 
-def _stats(r, name):
-    x = np.degrees(r[name]) if UNIT[name] == "deg" else r[name]
-    return {"max": float(x.max()), "min": float(x.min()), "ampl": float(x.max() - x.min())}
+def extremes(r) -> dict:
+    """{coordinate: {max, min, ampl}} in the paper's units (q7, q8 rad from the paper's
+    zero where the run has it, q14 deg)."""
+    out = {}
+    for n in COORDS:
+        x = r[SOURCE[n]]
+        x = np.degrees(x) if UNIT[n] == "deg" else x
+        out[n] = {"max": float(x.max()), "min": float(x.min()), "ampl": float(x.max() - x.min())}
+    return out
+
+
+def paper_targets(runs: dict) -> dict:
+    """Every target of the Table 1 comparison: {key: {paper, model, error, tolerance, met, role}}.
+
+    Case I: q8 and q14, max and min, within 10 % (calibrated). Case II: predicted."""
+    m = {c: extremes(r) for c, r in runs.items()}
+    out = {}
+    for (coord, k), paper in PAPER_CASE1.items():
+        n = f"q[{coord[1:]}]"
+        p = PAPER_TABLE1[n]["I"][k]
+        out[f"{coord} {k}, case I"] = (p, m["I"][n][k], 0.10, "calibrated")
+    model_ii = {"q8 max, case II": m["II"]["q[8]"]["max"],
+                "q8 max ratio II/I": m["II"]["q[8]"]["max"] / m["I"]["q[8]"]["max"],
+                "q8 amplitude ratio II/I": m["II"]["q[8]"]["ampl"] / m["I"]["q[8]"]["ampl"],
+                "q14 max ratio II/I": m["II"]["q[14]"]["max"] / m["I"]["q[14]"]["max"],
+                "q14 amplitude ratio II/I": m["II"]["q[14]"]["ampl"] / m["I"]["q[14]"]["ampl"],
+                "boom length / max deflection, case II": 1.0 / m["II"]["q[8]"]["max"]}
+    for key, paper, tol in TARGETS_II:
+        out[key] = (paper, model_ii[key], tol, "predicted")
+    return {k: {"paper": p, "model": v, "error": v / p - 1, "tolerance": t, "met": abs(v / p - 1) <= t,
+                "role": role} for k, (p, v, t, role) in out.items()}
+
+
+def _role(n, case, k):
+    if case == "I" and n in ("q[8]", "q[14]") and k in ("max", "min"):
+        return "calibrated"
+    if case == "I" and n in ("q[8]", "q[14]"):
+        return "from calibrated"
+    return "predicted"
+
+
+def support_readings(ctx: Context) -> list[dict]:
+    """q0, q1 minima and q7 extremes of paper case I under each reading of READINGS."""
+    rows = []
+    for label, slew, s0, s1 in READINGS:
+        entry = {"reading": label, "slew": slew}
+        for c in (1, 2):
+            key = "paper_case1" if (c == 1 and slew == 0.0) else ("paper_case2" if slew == 0.0 else None)
+            sc = paper_case(c, **{"slew.angle_start": slew})
+            r = ctx.run(key or f"paper_case{c}_slew{slew:.4f}", sc)
+            entry[c] = {"q0_min": float(r[f"q[{s0}]"].min()), "q1_min": float(r[f"q[{s1}]"].min()),
+                        "q7_max": float(r["q[7]"].max()), "q7_min": float(r["q[7]"].min())}
+        p = PAPER_TABLE1["q[7]"]["I"]
+        e = entry[1]
+        entry["errors"] = {"q0": e["q0_min"] / PAPER_Q0_MIN - 1, "q1": e["q1_min"] / PAPER_Q1_MIN - 1,
+                           "q7max": e["q7_max"] / p["max"] - 1, "q7min": e["q7_min"] / p["min"] - 1}
+        entry["score"] = float(np.sqrt(np.mean([x * x for x in entry["errors"].values()])))
+        rows.append(entry)
+    return rows
+
+
+def bearing_mode_damping(params: dict) -> float:
+    """Damping ratio of the mode in which the bearing tilt q14 dominates (lowest such)."""
+    sim = CraneSimulator(params)
+    sim.initialize()
+    return next(z for f, z, c, _ in damped_modes(sim.model, sim.x) if c == 14)
+
+
+def light_bearing_damping(ctx: Context, ratio: float = 0.01) -> dict:
+    """The calibration and the case II prediction repeated with the bearing mode at
+    ``ratio`` of critical (below the 2-5 % the parameters keep): how much the paper's
+    case II depends on that damping."""
+    base = paper_case(1).parameters
+    beta0 = PARAMETERS["bearing.damping_beta"].value
+    zeta0 = bearing_mode_damping(base)
+    beta = beta0 * ratio / zeta0               # the ratio is proportional to beta
+    over = {"bearing.damping_beta": beta}
+    zeta = bearing_mode_damping(dict(base, **over))
+    fit = calibrate(base=over, log=lambda *a: None)
+    fitted = dict(over, **stiffness_overrides(fit["boom.EI_vertical"], fit["bearing.stiffness"]))
+    runs = {c: ctx.run(f"paper_case{i}_light_bearing", paper_case(i, fit["hoist_speed"], **fitted))
+            for i, c in ((1, "I"), (2, "II"))}
+    return {"beta": beta, "zeta": zeta, "zeta_default": zeta0, "fit": fit, "targets": paper_targets(runs)}
+
+
+def _pct(x):
+    return f"{100 * x:+.1f} %"
 
 
 def section_table1(ctx: Context) -> Section:
     t0 = time.perf_counter()
-    runs = table1_runs(ctx)
-    model = {n: {c: _stats(runs[c], n) for c in CASES} for n in COORDS}
-    calibrated = {n: ("calibrated" if n in PAPER_CASE1_MAX else "predicted") for n in COORDS}
+    runs = paper_runs(ctx)
+    model = {c: extremes(r) for c, r in runs.items()}
     rows = []
     for n in COORDS:
-        for c in CASES:
+        for c in ("I", "II"):
             for k in ("max", "min", "ampl"):
-                p, m = PAPER_TABLE1[n][c][k], model[n][c][k]
-                role = "calibrated" if (c == "I" and k == "max" and n in PAPER_CASE1_MAX) else "predicted"
-                dev = f"{100 * (m / p - 1):+.1f} %" if p else "-"
-                rows.append([f"{n} [{UNIT[n]}]", c, k, g(p, 5), g(m, 5), dev, role])
+                p, m = PAPER_TABLE1[n][c][k], model[c][n][k]
+                rows.append([f"{n} [{UNIT[n]}]", c, k, g(p, 5), g(m, 5), _pct(m / p - 1) if p else "-",
+                             _role(n, c, k)])
+    targets = paper_targets(runs)
+    trows = [[k, g(t["paper"], 4), g(t["model"], 4), _pct(t["error"]), f"{100 * t['tolerance']:.0f} %",
+              "yes" if t["met"] else "**no**", t["role"]] for k, t in targets.items()]
     ratios = []
-    numbers = {"model": model, "ratio_max": {}, "ratio_ampl": {}}
     for n in COORDS:
-        rm = model[n]["II"]["max"] / model[n]["I"]["max"]
-        ra = model[n]["II"]["ampl"] / model[n]["I"]["ampl"]
-        numbers["ratio_max"][n], numbers["ratio_ampl"][n] = rm, ra
+        rm = model["II"][n]["max"] / model["I"][n]["max"]
+        ra = model["II"][n]["ampl"] / model["I"][n]["ampl"]
         ratios.append([n, g(PAPER_RATIO_MAX[n], 3), g(rm, 3), g(PAPER_RATIO_AMPL[n], 3), g(ra, 3)])
-    numbers["case1_max_rel_error"] = {n: model[n]["I"]["max"] / PAPER_TABLE1[n]["I"]["max"] - 1 for n in COORDS}
+    # the same runs, shorter and longer: the extremes come from the first second
+    robust = {}
+    for d in (3.0, 8.0):
+        robust[d] = {c: extremes(ctx.run(f"paper_case{i}_{d:g}s", paper_case(i, duration=d)))
+                     for i, c in ((1, "I"), (2, "II"))}
+    spread = max(abs(robust[d][c][n][k] / model[c][n][k] - 1) for d in robust for c in model
+                 for n in ("q[8]", "q[14]") for k in ("max", "min") if model[c][n][k])
+    # the physical lift beside it
+    phys = table1_runs(ctx)
+    pm = {c: extremes(r) for c, r in phys.items()}
+    w_hook = (PARAMETERS["load.mass"].value + PARAMETERS["load.hook_mass"].value) * 9.81
+    prow = []
+    for label, f in (("q8 max, case II [rad]", lambda m: m["II"]["q[8]"]["max"]),
+                     ("q8 max ratio II/I", lambda m: m["II"]["q[8]"]["max"] / m["I"]["q[8]"]["max"]),
+                     ("q8 amplitude ratio II/I", lambda m: m["II"]["q[8]"]["ampl"] / m["I"]["q[8]"]["ampl"]),
+                     ("q14 max ratio II/I", lambda m: m["II"]["q[14]"]["max"] / m["I"]["q[14]"]["max"]),
+                     ("q14 amplitude ratio II/I", lambda m: m["II"]["q[14]"]["ampl"] / m["I"]["q[14]"]["ampl"])):
+        prow.append([label, g(f({c: {n: PAPER_TABLE1[n][c] for n in COORDS} for c in ("I", "II")}), 4),
+                     g(f(model), 4), g(f(pm), 4)])
+    phi_paper2 = float(runs["II"]["rope.force"][1:].max() / w_hook)
+    phi_phys = float(phys["II"]["rope.force"].max() / w_hook)
+    readings = support_readings(ctx)
+    light = light_bearing_damping(ctx)
+    lrows = [[k, g(t["paper"], 4), g(targets[k]["model"], 4), _pct(targets[k]["error"]), g(t["model"], 4),
+              _pct(t["error"]), f"{100 * t['tolerance']:.0f} %"] for k, t in light["targets"].items()]
+    rrows = []
+    for e in readings:
+        a, b = e[1], e[2]
+        rrows.append([e["reading"], g(1e3 * a["q0_min"], 3), g(1e3 * a["q1_min"], 3), g(a["q7_max"], 3),
+                      g(a["q7_min"], 3), g(1e3 * b["q0_min"], 3), g(1e3 * b["q1_min"], 3), f"{e['score']:.2f}"])
+    best = min(readings, key=lambda e: e["score"])
+    numbers = {"model": model, "targets": targets, "physical": pm, "readings": readings,
+               "duration_spread": spread, "light_bearing_damping": light, "paper_II_rope_peak_over_weight": phi_paper2,
+               "physical_II_rope_peak_over_weight": phi_phys,
+               "case1_rel_error": {f"{a} {b}": targets[f"{a} {b}, case I"]["error"] for a, b in PAPER_CASE1},
+               "fitted": {n: PARAMETERS[n].value for n in FITTED if n in PARAMETERS} | {"hoist_speed": PAPER_HOIST_SPEED}}
 
-    # Figures 3-5 of the paper: q0, q1 (support compressions) and q14 against time
     figs = []
-    for name, label, scale, unit in (("q[0]", "q0, compression at S0", 1e3, "mm"),
-                                     ("q[1]", "q1, compression at S1", 1e3, "mm"),
-                                     ("q[14]", "q14, bearing tilt", math.degrees(1), "deg")):
+    for name, label, scale, unit, fig_no in (("q[0]", "q0, compression at S0", 1e3, "mm", 3),
+                                             ("q[1]", "q1, compression at S1", 1e3, "mm", 4),
+                                             ("q[14]", "q14, bearing tilt", math.degrees(1), "deg", 5)):
         fig, ax = plt.subplots(figsize=(6.4, 3.4))
-        for c, m in CASES.items():
-            r = runs[c]
-            ax.plot(r["time"], scale * r[name], label=f"{c} (model lift case {m})")
+        for c, r in runs.items():
+            ax.plot(r["time"], scale * r[name], label=f"paper case {c} (model)")
         ax.set_xlabel("t [s]")
         ax.set_ylabel(f"{name} [{unit}]")
-        ax.set_title(f"{label} (paper Fig. {3 + ['q[0]', 'q[1]', 'q[14]'].index(name)})")
-        ax.axvspan(HOIST_START, HOIST_STOP, color="0.9", label="winch running")
+        ax.set_title(f"{label} (paper Fig. {fig_no}), paper's idealization")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
         figs.append(ctx.save(fig, f"table1_{name.replace('[', '').replace(']', '')}"))
     fig, axs = plt.subplots(2, 1, figsize=(6.4, 5), sharex=True)
-    for c in CASES:
-        axs[0].plot(runs[c]["time"], runs[c]["q[8]"], label=c)
-        axs[1].plot(runs[c]["time"], runs[c]["rope.force"] / 1e3, label=c)
-    axs[0].set_ylabel("q8 [rad]")
+    for c, r in runs.items():
+        axs[0].plot(r["time"], r["boom.dip_vertical_paper"], label=f"paper case {c}")
+        axs[1].plot(r["time"][1:], r["rope.force"][1:] / 1e3, label=f"paper case {c}")
+    for c, r in phys.items():
+        axs[0].plot(r["time"], r["boom.dip_vertical_paper"], ls="--", lw=0.8, label=f"physical lift case {PHYSICAL[c]}")
+    axs[0].set_ylabel("q8 from unloaded boom [rad]")
     axs[1].set_ylabel("rope force [kN]")
     axs[1].set_xlabel("t [s]")
     for a in axs:
-        a.legend(fontsize=8)
+        a.legend(fontsize=7)
         a.grid(alpha=0.3)
     figs.append(ctx.save(fig, "table1_q8_rope"))
-    q0min = {c: float(runs[c]["q[0]"].min()) for c in CASES}
-    q1min = {c: float(runs[c]["q[1]"].min()) for c in CASES}
-    lifted = {c: bool(runs[c]["S0.lifted"].max() or runs[c]["S1.lifted"].max()) for c in CASES}
-    numbers.update(q0_min=q0min, q1_min=q1min)
-    fitted = ", ".join(f"`{n}` = {g(PARAMETERS[n].value)} {PARAMETERS[n].unit}" for n in FITTED)
-    md = f"""Lift of a 3 t load at slew 0 (boom over the rear), boom {g(runs['I']['q[15]'][0], 3)} m at
-{g(math.degrees(runs['I']['q[12]'][0]), 3)} deg, winch {HOIST_SPEED} m/s from {HOIST_START} s to {HOIST_STOP} s
-(`truck_crane.scenarios.table1_case`), {durations(ctx)['table1']:g} s simulated.
-Paper case I (rope tight, force = weight) is the model's lift case 1; paper case II
-(rope slack, force zero) is the model's lift case 3 (`hoist.initial_slack` =
-{g(PARAMETERS['hoist.initial_slack'].value)} m).
+    fitted = ", ".join(f"`{n}` = {g(PARAMETERS[n].value)} {PARAMETERS[n].unit}" for n in FITTED if n in PARAMETERS)
+    unmet = [k for k, t in targets.items() if not t["met"]]
+    lo, hi = SPEED_RANGE
+    md = f"""### 1.1 The paper's Table 1, computed as the paper computed it
 
-**Calibrated** (three numbers, three parameters; `truck_crane.calibration`): the case I
-maxima of q7, q8 and q14, fitted with {fitted}.
-**Predicted** (not fitted, not retuned): everything else in the tables below — all
-minima and amplitudes, all of case II, the ratios, the support motions and the
-figures. Paper values are typed in from the paper (marked "paper"); model values are
-computed by this run.
+The paper's two runs, read from its equations 12-13: a non-deformable (rigid) rope
+(`hoist.mode` 0), nothing holding the load on the ground, and q13(t) an assumed
+function with every velocity zero at t = 0, i.e. the winch starts as a velocity step
+(`hoist.max_accel` 100 m/s2, `drive.time_constant` 5 ms: the hoist speed is reached in
+about 15 ms, a step against the 0.9 Hz bearing and 3.8 Hz boom modes) and runs on for
+the {PAPER_DURATION:g} s simulated. 3 t at slew 0, boom {g(runs['I']['q[15]'][0], 3)} m at
+{g(math.degrees(runs['I']['q[12]'][0]), 3)} deg (`truck_crane.scenarios.paper_case`, files
+`scenarios/paper_case1.toml`, `paper_case2.toml`).
+
+- Paper case I (rope tight, force = weight): the load hangs in static equilibrium
+  (`load.lift_case` 1).
+- Paper case II (rope not tight, force zero): "initial conditions defined for the value
+  of the load weight mQ = 0 t", which the paper itself calls an impact load:
+  `load.lift_case` 4, the crane starts in its static state without the load and the
+  load acts from t = 0.
+- q8 is compared as the paper measures it, from the unloaded boom
+  (`boom.dip_vertical_paper` = q8 minus q8 of the static state without the load); q7
+  and q14 are absolute. "Amplitude" is max - min, as in the paper.
+
+**Calibrated** (`python -m truck_crane.calibration`, least squares on case I only):
+the four case I numbers q8 max, q8 min, q14 max, q14 min, with three unknowns —
+{fitted} (`boom.EI_horizontal` follows as twice EI_v) and the paper run's hoist speed,
+which the paper does not state: fitted {g(PAPER_HOIST_SPEED, 3)} m/s, inside the
+range {lo:g}-{hi:g} m/s the fit was allowed. That is a fast hook speed for four falls;
+with a rigid rope the step's impulse m v is what excites the boom, so the fitted
+speed stands for how abrupt the paper's assumed start was rather than for a real
+winch. **Predicted** (not fitted, not retuned): all of case II, all of q7, and the
+ratios. Paper values are typed in from the paper; model values are computed by this
+run.
 
 {md_table(["coordinate", "case", "", "paper", "model", "model/paper - 1", "role"], rows)}
 
-Slack/tight ratios (case II over case I), all predicted:
+The targets (case I calibrated within 10 %; case II predicted):
+
+{md_table(["target", "paper", "model", "model/paper - 1", "tolerance", "met", "role"], trows)}
+
+{"All targets are met." if not unmet else "Not met: " + "; ".join(unmet) + ". They are reported as they come out; no parameter was moved to reach them."}
+The predicted case II peak q8 comes out {_pct(targets['q8 max, case II']['error'])} from the paper's. The
+model's first boom peak in case II (about 0.36 s) combines the 3.8 Hz boom mode with
+the rise of the 0.9 Hz bearing mode, which the parameters damp at
+{100 * light['zeta_default']:.1f} % of critical (inside the 2-5 % of the modal damping
+table, section "Natural frequencies"). How much case II depends on that damping:
+the whole procedure repeated (calibration on case I, then case II predicted) with the
+bearing mode at {100 * light['zeta']:.1f} % (`bearing.damping_beta` =
+{g(light['beta'], 3)} s; fitted EI_v {g(light['fit']['boom.EI_vertical'], 3)} N m2, c14
+{g(light['fit']['bearing.stiffness'], 3)} N m/rad, hoist speed {g(light['fit']['hoist_speed'], 3)} m/s):
+
+{md_table(["target", "paper", "model", "error", "model, bearing mode at 1 %", "error", "tolerance"], lrows)}
+
+The paper's case II depends visibly on a damping the paper does not state (compare the
+two error columns); the defaults keep the 2-5 % bound for a slewing bearing rather
+than a value chosen to meet the targets.
+The model's case II minimum of q14
+({g(model['II']['q[14]']['min'], 3)} deg) and its starting value, the unloaded tilt
+({g(float(np.degrees(runs['II']['q[14]'][0])), 3)} deg), differ from the paper's
+0.01837 deg: the unloaded crane's balance (boom against counterweight) is estimated,
+not calibrated, and case II's own numbers are not used for fitting.
+
+Slack/tight ratios (case II over case I), as the paper states them:
 
 {md_table(["coordinate", "paper max ratio", "model max ratio", "paper ampl. ratio", "model ampl. ratio"], ratios)}
 
-Support motions (paper Fig. 3-4; the model's q0..q3 are compressions, > 0 pressed
-into the ground): minimum of q0 {g(1e3 * q0min['I'])} mm (case I) and
-{g(1e3 * q0min['II'])} mm (case II); minimum of q1 {g(1e3 * q1min['I'])} mm (I) and
-{g(1e3 * q1min['II'])} mm (II). A front support lifts off: {lifted['I']} (I), {lifted['II']} (II).
-The paper reports a minor separation at S0 (q0,min = {PAPER_Q0_MIN} m, paper) and
-q1,min = {PAPER_Q1_MIN} m (paper), with the sign convention lost in the damaged text.
+The extremes come from the first second after the start: the same runs over 3 s and
+8 s change the q8 and q14 maxima and minima of both cases by at most
+{100 * spread:.2g} % (the winch runs throughout, so no stop time enters).
 
-Reading: the calibrated maxima sit on the paper by construction. The model's case I
-minima are much closer to the maxima than the paper's: the model starts from the
-static equilibrium with the load hanging and the winch ramps up at
-`hoist.max_accel`, so the boom oscillates about its static dip; the paper's case I
-minima (q8 min {PAPER_TABLE1['q[8]']['I']['min']} rad, paper) suggest an initial state
-further from equilibrium or an abrupt start, which the damaged text does not let us
-reconstruct. The slack-rope case is the harder one in both; the model predicts the
-maxima ratios listed above against the paper's.
+### 1.2 The physical lift beside it
+
+The model's physical lifts (elastic rope, EA = {g(PARAMETERS['hoist.rope_EA'].value)} N per rope, winch
+ramped to {HOIST_SPEED} m/s at `hoist.max_accel` from {HOIST_START} s to {HOIST_STOP} s; case I:
+`load.lift_case` 1, load hanging; case II: `load.lift_case` 3, the load standing on
+the ground with a slack rope that the winch takes up), the same quantities:
+
+{md_table(["quantity", "paper", "paper's idealization (model)", "physical lift (model)"], prow)}
+
+They differ because the physical lift loads the crane gradually: the elastic rope's
+force rises over about 0.7 s while the load is still on the ground, slow against the
+boom and bearing modes, so the peak rope force is {g(phi_phys, 3)} times the static hook load
+(in line with EN 13001-2's phi2, section "Slack-rope dynamic factor"). In the paper's
+idealization the whole weight acts at once on the unloaded crane and the rigid rope
+passes the velocity step on undiminished: the rigid rope's force peaks at
+{g(phi_paper2, 3)} times the hook load in case II. The paper's factor of about 2 on q8
+belongs to that idealization; a real slack-rope lift at a usual winch speed does not
+reach it (see "Slack-rope dynamic factor" for the speeds at which it would).
+
+### 1.3 q7 and the support asymmetry
+
+The paper's supports respond asymmetrically in case I (q0 min {PAPER_Q0_MIN * 1e3:g} mm, "a minor
+separation", against q1 min {PAPER_Q1_MIN * 1e3:g} mm), and its q7 swings through zero with |min|
+about three times max (+0.00011 / -0.00034 rad). Its text fixes neither the direction of
+slew 0 nor the numbering of S0..S3 (both are in its Fig. 1, not in the text), so each
+reading the text allows was run (paper case I; case II for the supports too); score =
+rms of the relative errors of q0 min, q1 min, q7 max and q7 min in case I:
+
+{md_table(["reading", "q0 min [mm]", "q1 min [mm]", "q7 max [rad]", "q7 min [rad]", "II: q0 min [mm]", "II: q1 min [mm]", "score"], rrows)}
+
+Paper case I: q0 min {PAPER_Q0_MIN * 1e3:g} mm, q1 min {PAPER_Q1_MIN * 1e3:g} mm, q7 {PAPER_TABLE1['q[7]']['I']['max']} / {PAPER_TABLE1['q[7]']['I']['min']} rad.
+Best score: "{best['reading']}". The paper's q0/q1 asymmetry appears in kind where its S1
+is a support on the loaded side: a rear support (q0 stays near lift-off, q1 pressed
+{g(1e3 * readings[4][1]['q1_min'], 2)} mm) or the boom slewed over S1 (q1
+{g(1e3 * readings[2][1]['q1_min'], 2)} mm, but then q0 stays at {g(1e3 * readings[2][1]['q0_min'], 2)} mm). No
+reading reproduces the paper's q7 pattern: the boom over the rear gives q7 an order of
+magnitude below the paper's, the boom to a side gives the paper's order but swings
+symmetrically, not with |min| three times max. The model's q7 comes from the lateral
+asymmetry of the upper structure only: the rigid rope carries no lateral lead-line
+pull, and `hoist.drum_y` keeps the fleet angle within 2 deg. Since the text
+supports none of the readings over the others, the model keeps its own (boom over the
+rear at slew 0, S0/S1 front left/right, as its model description defines) and q7
+stays a prediction, reported as it comes out.
 
 {chr(10).join(figs)}
 """
-    return Section("table1", "Paper Table 1: tight and slack lift", md, numbers, time.perf_counter() - t0)
+    return Section("table1", "Paper Table 1 on its own terms, and the physical lift", md, numbers,
+                   time.perf_counter() - t0)
 
 
 def section_deflection(ctx: Context) -> Section:
     t0 = time.perf_counter()
-    runs = table1_runs(ctx)
+    paper, phys = paper_runs(ctx), table1_runs(ctx)
     slew = ctx.run("slew_90", slew_90(duration=durations(ctx)["slew"]))
-    cases = {"tight lift (case I)": runs["I"], "slack lift (case II)": runs["II"], "slewing": slew}
+    cases = (("tight lift (case I)", "paper's idealization", paper["I"]),
+             ("slack lift (case II)", "paper's idealization (impact load)", paper["II"]),
+             ("tight lift (case I)", "physical lift, lift case 1", phys["I"]),
+             ("slack lift (case II)", "physical lift, lift case 3", phys["II"]),
+             ("slewing", "slew_90", slew))
     rows, numbers = [], {}
-    for label, r in cases.items():
-        ratio = 1.0 / float(r["q[8]"].max())
-        numbers[label] = ratio
-        rows.append([label, g(PAPER_L_OVER_DEFLECTION[label], 3), g(ratio, 3),
-                     g(float(r["boom.deflection_vertical"].max()) * 1e3, 4)])
-    md = f"""The tip deflects by q8 L in the luffing plane (parabolic elastic line), so the boom
-length over the largest tip deflection is 1 / max q8. Slewing: `truck_crane.scenarios.slew_90`
-(90 deg at 1.5 rpm with the 3 t load hanging, {durations(ctx)['slew']:g} s).
+    for label, run, r in cases:
+        ratio = 1.0 / float(r["boom.dip_vertical_paper"].max())
+        numbers[f"{label}, {run}"] = ratio
+        rows.append([label, run, g(PAPER_L_OVER_DEFLECTION[label], 3), g(ratio, 3),
+                     g(float(r["boom.dip_vertical_paper"].max() * r["q[15]"][0]) * 1e3, 4)])
+    md = f"""The tip deflects by q8 L in the luffing plane (parabolic elastic line); the paper
+measures q8 from the unloaded boom, so its boom length over the largest tip deflection
+is 1 / max q8 with q8 from that zero (`boom.dip_vertical_paper`). Slewing:
+`truck_crane.scenarios.slew_90` (90 deg at 1.5 rpm with the 3 t load hanging,
+{durations(ctx)['slew']:g} s).
 
-{md_table(["run", "paper L / max deflection", "model L / max deflection", "model max tip deflection [mm]"], rows)}
+{md_table(["paper's run", "model run", "paper L / max deflection", "model L / max deflection", "model max tip deflection from the unloaded boom [mm]"], rows)}
 
-The tight-lift value follows from the calibrated q8 maximum; the slack-lift and slewing
-values are predictions.
+The paper's case I value follows from the calibrated q8 maximum; all others are
+predictions.
 """
     return Section("deflection", "Boom length over dynamic tip deflection", md, numbers, time.perf_counter() - t0)
 
@@ -194,21 +417,17 @@ the winch command, the rope force is the constraint reaction) against the elasti
 What changes in case 1: with a rigid rope the winch acceleration is passed to the
 load and the structure at once; the elastic rope adds the hook-rope mode, so the rope
 force overshoots and rings at the rope frequency, and the boom and bearing see that
-ringing (the differences above). The calibrated maxima were fitted with the elastic
-rope; with the rigid rope they move by the amounts shown. The exception is q7: its
-case-1 maximum was calibrated through the lateral fleet offset of the lead line
-(`hoist.drum_y`), whose pull on the boom tip exists only when the rope is a force
-element. With the rigid rope the lead line carries no force, the boom is loaded only in
-its luffing plane, and q7 drops to the small value left by the load sway
-(rigid/elastic above) — the rigid mode cannot reproduce the paper's q7.
+ringing (the differences above). With the lead line in the boom plane
+(`hoist.drum_y` = 0, fleet angle within 2 deg over its whole range) neither rope loads
+the boom sideways; q7 is what the lateral asymmetry of the upper structure leaves.
 
-Case 3 (slack rope): the rigid mode cannot represent it — a rigid rope is either
-holding the load or not, and the model refuses `hoist.mode` 0 with lift cases 2 and 3.
-The paper handles the slack case in two phases (take-up, then the lift from dynamic
-balance); the elastic rope does this in one run: the winch reels in the slack at full
-speed, the rope tightens with the winch at speed and the load is jerked off the ground.
-The peak rope force is then {g(phi3, 4)} times the static hook load (at
-{HOIST_SPEED} m/s), which is the dynamic factor examined in its own section.
+Slack rope on the ground (lift cases 2 and 3): a rigid rope cannot go slack, so the
+model refuses `hoist.mode` 0 there and allows it where the load hangs (cases 1 and 4,
+the latter the paper's impact load of section 1). The elastic rope does the physical
+slack lift in one run: the winch reels in the slack at full speed, the rope tightens
+with the winch at speed and the load is jerked off the ground. The peak rope force is
+then {g(phi3, 4)} times the static hook load (at {HOIST_SPEED} m/s), which is the dynamic
+factor examined in its own section.
 
 {fig_md}
 """

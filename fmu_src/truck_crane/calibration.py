@@ -1,9 +1,17 @@
-"""Calibration of the poorly known stiffnesses on Table 1 case 1 (crane-model.md s. 7).
+"""Calibration on the paper's Table 1, case I, read as the paper computed it.
 
-Fitted: boom EI in the luffing plane (q8 max), bearing tilt stiffness c14 (q14 max) and
-the lateral fleet offset of the hoist lead line (q7 max). Nothing else is tuned; case
-3 is then a prediction. Run ``python -m truck_crane.calibration`` to reproduce; it
-prints the fitted values, which are then written into data/ad16.toml by hand.
+Fitted: the boom's bending stiffness in the luffing plane (``boom.EI_vertical``), the
+tilt stiffness of the slewing bearing (``bearing.stiffness``, c14) and the hoist speed
+of the paper's run (not stated in the paper; kept within 0.1-1.0 m/s). Targets: the
+maximum and minimum of q8 (from the unloaded boom, ``boom.dip_vertical_paper``) and of
+q14 in case I (``truck_crane.scenarios.paper_case(1)``: rigid rope, load hanging,
+winch started as a velocity step). Four numbers, three parameters, least squares.
+``boom.EI_horizontal`` follows as twice the fitted vertical value (its stated basis).
+Nothing else is tuned; case II (the impact load) is then a prediction.
+
+Run ``python -m truck_crane.calibration`` to reproduce; it prints the fitted values
+and the residuals, which are then written into data/ad16.toml (EI_v, EI_h, c14) and
+scenarios.PAPER_HOIST_SPEED by hand.
 """
 from __future__ import annotations
 
@@ -13,33 +21,65 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .api import run_scenario
-from .scenarios import table1_case
+from .scenarios import PAPER_HOIST_SPEED, paper_case
 
-# Paper, Table 1, case I (m_Q(t=0) = 3 t): maxima of q7 [rad], q8 [rad], q14 [deg]
-PAPER_CASE1_MAX = {"q[7]": 0.00011, "q[8]": 0.01524, "q[14]": math.radians(0.87138)}
-FITTED = ("hoist.drum_y", "boom.EI_vertical", "bearing.stiffness")
-
-
-def case1_maxima(overrides: dict | None = None, duration: float = 8.0, backend: str = "auto") -> dict:
-    res = run_scenario(table1_case(1, duration=duration, **(overrides or {})), backend=backend)
-    return {k: float(res[k].max()) for k in PAPER_CASE1_MAX}
+# Paper, Table 1, case I (mQ(t=0) = 3 t): q8 [rad] from the unloaded boom, q14 [rad]
+PAPER_CASE1 = {("q8", "max"): 0.01524, ("q8", "min"): 0.00677,
+               ("q14", "max"): math.radians(0.87138), ("q14", "min"): math.radians(0.33651)}
+FITTED = ("boom.EI_vertical", "bearing.stiffness", "hoist_speed")
+EI_HORIZONTAL_OVER_VERTICAL = 2.0        # box section wider than deep
+SPEED_RANGE = (0.1, 1.0)                 # m/s, physically possible hoist speeds
 
 
-def calibrate(start: dict | None = None, duration: float = 8.0, backend: str = "auto") -> dict:
-    """Least-squares fit of FITTED so that the case-1 maxima match the paper."""
+def case_extremes(result) -> dict:
+    """{(coordinate, max|min): value} of a paper run: q8 from the unloaded boom, q14."""
+    q8, q14 = result["boom.dip_vertical_paper"], result["q[14]"]
+    return {("q8", "max"): float(q8.max()), ("q8", "min"): float(q8.min()),
+            ("q14", "max"): float(q14.max()), ("q14", "min"): float(q14.min())}
+
+
+def stiffness_overrides(ei_v: float, c14: float) -> dict:
+    return {"boom.EI_vertical": ei_v, "boom.EI_horizontal": EI_HORIZONTAL_OVER_VERTICAL * ei_v,
+            "bearing.stiffness": c14}
+
+
+def case1_extremes(ei_v: float, c14: float, speed: float, backend: str = "auto", base=None) -> dict:
+    over = dict(base or {}, **stiffness_overrides(ei_v, c14))
+    res = run_scenario(paper_case(1, speed, **over), backend=backend)
+    return case_extremes(res)
+
+
+def calibrate(start=None, backend: str = "auto", log=print, base=None) -> dict:
+    """Least-squares fit of EI_v, c14 and the hoist speed on the four case-I extremes
+    (``base``: other parameter overrides held fixed during the fit).
+
+    Returns {"boom.EI_vertical", "bearing.stiffness", "hoist_speed", "residuals"}.
+    """
     from .parameters import default_parameters
-    x0 = np.log([(start or default_parameters())[n] for n in FITTED])
+    d = default_parameters()
+    x0 = start or (d["boom.EI_vertical"], d["bearing.stiffness"], PAPER_HOIST_SPEED)
+    # unknowns y = 1 + log(x / x0): steps of diff_step are 1 % changes of each value
+    ref = np.log(x0)
+    lo = 1 + np.log([1e7, 1e6, SPEED_RANGE[0]]) - ref
+    hi = 1 + np.log([1e9, 1e9, SPEED_RANGE[1]]) - ref
 
-    def residual(logx):
-        over = dict(zip(FITTED, np.exp(logx)))
-        m = case1_maxima(over, duration, backend)
-        r = np.array([m[k] / PAPER_CASE1_MAX[k] - 1.0 for k in PAPER_CASE1_MAX])
-        print({k: f"{v:.5g}" for k, v in over.items()}, "residual", np.round(r, 4), flush=True)
+    def values(y):
+        return np.exp(np.asarray(y) - 1 + ref)
+
+    def residual(y):
+        ei_v, c14, speed = values(y)
+        m = case1_extremes(ei_v, c14, speed, backend, base)
+        r = np.array([m[k] / PAPER_CASE1[k] - 1.0 for k in PAPER_CASE1])
+        log(f"EI_v {ei_v:.4g}  c14 {c14:.4g}  v {speed:.4f}  residuals {np.round(r, 4)}")
         return r
 
-    sol = least_squares(residual, x0, diff_step=0.02, xtol=1e-4, ftol=1e-4)
-    return dict(zip(FITTED, np.exp(sol.x)))
+    sol = least_squares(residual, np.ones(3), bounds=(lo, hi), diff_step=0.01, xtol=1e-6, ftol=1e-8)
+    ei_v, c14, speed = values(sol.x)
+    return {"boom.EI_vertical": float(ei_v), "bearing.stiffness": float(c14), "hoist_speed": float(speed),
+            "residuals": dict(zip(PAPER_CASE1, map(float, sol.fun)))}
 
 
 if __name__ == "__main__":
-    print(calibrate())
+    fit = calibrate()
+    print("fitted:", {k: v for k, v in fit.items() if k != "residuals"})
+    print("case I residuals (model/paper - 1):", {f"{a} {b}": f"{r:+.4f}" for (a, b), r in fit["residuals"].items()})

@@ -49,12 +49,9 @@ def dominant_mode(model: CraneModel, x0: np.ndarray, coordinate: int, coords=Non
     return float(w[int(np.argmax(share))])
 
 
-def first_order_eigenvalues(model: CraneModel, x0: np.ndarray, h: float = 1e-7, rhs=None) -> np.ndarray:
-    """Eigenvalues of the linearized first-order system about x0 [1/s] (free coordinates).
-
-    Stiff damping (Rayleigh) and contact springs both enter. ``rhs(x, u)`` replaces
-    ``model.evaluate`` (e.g. the native stepper's, the same equations).
-    """
+def first_order_matrix(model: CraneModel, x0: np.ndarray, h: float = 1e-7, rhs=None) -> np.ndarray:
+    """System matrix A of the linearized first-order system about x0 over the free
+    coordinates and their rates ([q_free, qd_free])."""
     coords = model.drives.free
     n = len(coords)
     u = np.zeros(14)
@@ -71,7 +68,38 @@ def first_order_eigenvalues(model: CraneModel, x0: np.ndarray, h: float = 1e-7, 
             xp[off + c] += h
             xm[off + c] -= h
             A[n:, col] = (qdd(xp) - qdd(xm)) / (2 * h)
-    return np.linalg.eigvals(A)
+    return A
+
+
+def first_order_eigenvalues(model: CraneModel, x0: np.ndarray, h: float = 1e-7, rhs=None) -> np.ndarray:
+    """Eigenvalues of the linearized first-order system about x0 [1/s] (free coordinates).
+
+    Stiff damping (Rayleigh) and contact springs both enter. ``rhs(x, u)`` replaces
+    ``model.evaluate`` (e.g. the native stepper's, the same equations).
+    """
+    return np.linalg.eigvals(first_order_matrix(model, x0, h, rhs))
+
+
+def damped_modes(model: CraneModel, x0: np.ndarray, rhs=None) -> list[tuple[float, float, int, float]]:
+    """Modes of the damped linearization about x0, ascending in frequency:
+    (undamped natural frequency |lambda| / 2 pi [Hz], damping ratio -Re(lambda)/|lambda|,
+    coordinate with the largest kinetic share, that share). One entry per complex pair;
+    overdamped (real) roots are listed with ratio 1."""
+    coords = model.drives.free
+    n = len(coords)
+    lam, vec = np.linalg.eig(first_order_matrix(model, x0, rhs=rhs))
+    _, d = model.evaluate(x0, np.zeros(14), diagnostics=True)
+    M = d["M"][np.ix_(coords, coords)]
+    modes = []
+    for i, l in enumerate(lam):
+        if l.imag < 0 or abs(l) == 0:
+            continue
+        v = vec[:n, i]
+        share = np.real(np.conj(v) * (M @ v))
+        k = int(np.argmax(share))
+        ratio = 1.0 if l.imag == 0 else -l.real / abs(l)
+        modes.append((abs(l) / (2 * math.pi), float(ratio), int(coords[k]), float(share[k] / share.sum())))
+    return sorted(modes)
 
 
 def rk4_amplification(z):
