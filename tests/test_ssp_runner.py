@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from scipy.linalg import expm
 
 import fmpy
-from crane_cosim.ssp import open_package, plan_system, run_ssp
+from crane_cosim.ssp import SSPError, open_package, plan_system, run_ssp
 from crane_cosim.ssp.ecos_engine import ecos_ready_ssd
 
 sys.path.insert(0, str(Path(__file__).parent / "ssp_fixtures"))
@@ -190,3 +190,118 @@ def test_unit_conversion_on_a_connection(fmus, tmp_path, transformation):
     ecos = run_ssp(ssp_packages.write_package(spec, fmus, tmp_path / "shift_ecos.ssp"), engine="ecos",
                    progress=False)
     assert_allclose(ecos["Controller.target_shift"], result["Controller.target_shift"], rtol=1e-6)
+
+
+HAND_WRITTEN_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name="prefixed">
+  <ssd:System name="prefixed">
+    <ssd:ParameterBindings>
+      <!-- one set written for a plant, with bare names, applied at system level -->
+      <ssd:ParameterBinding source="plant.ssv" prefix="Plant."/>
+      <ssd:ParameterBinding source="controller.ssv" prefix="Controller."/>
+    </ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="Plant" source="resources/SspPlant.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="force" kind="input"><ssc:Real unit="N"/></ssd:Connector>
+          <ssd:Connector name="position" kind="output"><ssc:Real unit="m"/></ssd:Connector>
+          <ssd:Connector name="velocity" kind="output"><ssc:Real unit="m/s"/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+      <ssd:Component name="Controller" source="resources/SspController.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="position" kind="input"><ssc:Real unit="m"/></ssd:Connector>
+          <ssd:Connector name="velocity" kind="input"><ssc:Real unit="m/s"/></ssd:Connector>
+          <ssd:Connector name="force" kind="output"><ssc:Real unit="N"/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="Plant" startConnector="position" endElement="Controller" endConnector="position"/>
+      <ssd:Connection startElement="Plant" startConnector="velocity" endElement="Controller" endConnector="velocity"/>
+      <ssd:Connection startElement="Controller" startConnector="force" endElement="Plant" endConnector="force"/>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="4.0">
+    <ssd:Annotations>
+      <ssc:Annotation type="com.opensimulationplatform">
+        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.01"/></osp:Algorithm>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+"""
+HAND_WRITTEN_SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="{name}">
+  <ssv:Parameters>
+{parameters}
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"""
+
+
+def _hand_written_ssv(name, values, units):
+    lines = "\n".join(f'    <ssv:Parameter name="{key}"><ssv:Real value="{value!r}" unit="{units[key]}"/></ssv:Parameter>'
+                      for key, value in values.items())
+    return HAND_WRITTEN_SSV.format(name=name, parameters=lines)
+
+
+def test_system_level_binding_prepends_its_prefix_to_the_bare_names(fmus, tmp_path):
+    # SSP 1.0: "the specified prefix is prepended to all names in the parameter source prior to
+    # processing the normal name resolution": plant.ssv holds bare names, bound at system level
+    # with prefix "Plant." they parameterize Plant.mass, Plant.stiffness, ...
+    directory = tmp_path / "prefixed"
+    (directory / "resources").mkdir(parents=True)
+    for model, fmu in fmus.items():
+        (directory / "resources" / f"{model}.fmu").write_bytes(fmu.read_bytes())
+    (directory / "SystemStructure.ssd").write_text(HAND_WRITTEN_SSD)
+    plant = dict(PLANT, velocity_start=0.0)
+    units = {"mass": "kg", "stiffness": "N/m", "damping": "N.s/m", "position_start": "m", "velocity_start": "m/s",
+             "gain_position": "N/m", "gain_velocity": "N.s/m", "target": "m"}
+    (directory / "plant.ssv").write_text(_hand_written_ssv("plant", plant, units))
+    (directory / "controller.ssv").write_text(_hand_written_ssv("controller", CONTROLLER, units))
+    ssd_schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureDescription.xsd")))
+    ssd_schema.assertValid(etree.parse(str(directory / "SystemStructure.ssd")))
+    plan = plan_system(open_package(directory))
+    assert {p.variable: p.value for p in plan.components["Plant"].parameters} == plant
+    assert {p.variable: p.value for p in plan.components["Controller"].parameters} == CONTROLLER
+    result = run_ssp(directory, progress=False)
+    expected = jacobi_recurrence(len(result) - 1, 0.01)
+    assert_allclose(result["Plant.position"], expected[:, 0], rtol=0, atol=1e-12)
+    # the same sets bound per component, bare names, no prefix: the same run bit for bit
+    per_component = ssp_packages.write_package(ssp_packages.default_spec(), fmus, tmp_path / "bare.ssp")
+    assert np.array_equal(run_ssp(per_component, progress=False)["Plant.position"], result["Plant.position"])
+
+
+def test_a_binding_prefix_is_prepended_never_stripped(fmus, tmp_path):
+    # the reading the shipped packages used to rely on (prefix "Plant." stripped from
+    # "Plant.mass" in a component's own binding) is an error: "Plant.Plant.mass" is no variable
+    spec = ssp_packages.default_spec()
+    spec["parameter_files"]["plant.ssv"] = ("nominal", [("Plant.mass", "Real", 2.0, "kg")])
+    spec["components"][0]["bindings"] = [{"ssv": "plant.ssv", "prefix": "Plant."}]
+    with pytest.raises(SSPError, match="unknown variable 'Plant.Plant.mass'"):
+        plan_system(open_package(ssp_packages.write_package(spec, fmus, tmp_path / "reversed.ssp")))
+    # a component-level prefix is prepended too: prefix "position_" + "start" -> position_start
+    spec["parameter_files"]["plant.ssv"] = ("nominal", [("start", "Real", 0.7, "m")])
+    spec["components"][0]["bindings"] = [{"ssv": "plant.ssv", "prefix": "position_"}]
+    result = run_ssp(ssp_packages.write_package(spec, fmus, tmp_path / "component_prefix.ssp"), progress=False)
+    assert result["Plant.position"][0] == 0.7
+
+
+def test_system_binding_takes_precedence_and_maps_prefixed_names(fmus, tmp_path):
+    spec = ssp_packages.default_spec()
+    # system level: "Plant." + "mass_g" = "Plant.mass_g", mapped to "Plant.mass" in kg
+    spec["parameter_files"]["heavy.ssv"] = ("heavy", [("mass_g", "Real", 5000.0, "g")])
+    spec["mapping_files"]["heavy.ssm"] = [("Plant.mass_g", "Plant.mass", ("linear", 0.001, 0.0))]
+    spec["system_bindings"] = [{"ssv": "heavy.ssv", "prefix": "Plant.", "ssm": "heavy.ssm"}]
+    heavy = run_ssp(ssp_packages.write_package(spec, fmus, tmp_path / "system.ssp"), progress=False)
+    direct = ssp_packages.default_spec()
+    direct["parameter_files"]["plant.ssv"][1][0] = ("mass", "Real", 5.0, "kg")
+    expected = run_ssp(ssp_packages.write_package(direct, fmus, tmp_path / "direct.ssp"), progress=False)
+    assert_allclose(heavy["Plant.position"], expected["Plant.position"], rtol=0, atol=1e-14)
+    spec["system_bindings"][0]["prefix"] = "Pump."
+    spec["mapping_files"]["heavy.ssm"] = []
+    with pytest.raises(SSPError, match="'Pump.mass_g' names no component variable"):
+        plan_system(open_package(ssp_packages.write_package(spec, fmus, tmp_path / "unknown.ssp")))

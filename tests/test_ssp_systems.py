@@ -1,11 +1,13 @@
 """The shipped SSP systems (ssp/, assembled by crane_cosim.ssp_packages): schema
-validity, both engines agreeing, load holding, luff tracking, load-moment limiter.
+validity, portable bindings, the three engines agreeing (libcosim reading the
+archives as written), load holding, luff tracking, load-moment limiter.
 
 The FMUs are built into a temporary folder with build_fmu.py's registry, the
 archives assembled from ssp/ there (figures in docs/ssp.md).
 """
 import subprocess
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -19,8 +21,7 @@ from crane_cosim.ssp import open_package, plan_system, run_ssp
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMAS = Path(fmpy.__file__).parent / "ssp" / "schema"
-AGREEMENT = 1e-6          # relative, fmpy Jacobi vs Ecos
-AGREEMENT_PROFILE = AGREEMENT   # luff_profile at 1 ms (at 2 ms it amplified round-off: docs/ssp.md)
+AGREEMENT = 1e-6          # of each signal's largest value: fmpy Jacobi vs Ecos vs libcosim
 HOLD_DRIFT = 5e-5         # rad over 10 s, valve closed (measured 1.8e-5, docs/ssp.md)
 TRACKING_ERROR = 0.01     # rad, max |reference - angle| on the luff profile (docs/ssp.md)
 LIMITER_THRESHOLD = 0.05  # limiter.threshold_fraction of the limiter sets (ssp/load_limiter, ssp/tyres)
@@ -39,25 +40,73 @@ def packages(tmp_path_factory):
     return {path.stem: path for path in ssp_packages.build_all(fmus, dest)}
 
 
-def _run(packages, system, engine, parameter_set, stop, variables):
-    return run_ssp(packages[system], engine=engine, parameter_set=parameter_set, stop=stop,
-                   variables=variables, progress=False)
+def _schemas():
+    return {ext: etree.XMLSchema(etree.parse(str(SCHEMAS / name))) for ext, name in
+            ((".ssd", "SystemStructureDescription.xsd"), (".ssv", "SystemStructureParameterValues.xsd"),
+             (".ssm", "SystemStructureParameterMapping.xsd"))}
 
 
 def test_sources_and_archives_validate_against_ssp10_schemas(packages):
-    schemas = {ext: etree.XMLSchema(etree.parse(str(SCHEMAS / name))) for ext, name in
-               ((".ssd", "SystemStructureDescription.xsd"), (".ssv", "SystemStructureParameterValues.xsd"),
-                (".ssm", "SystemStructureParameterMapping.xsd"))}
+    schemas = _schemas()
+    checked = 0
     for path in packages.values():
         with zipfile.ZipFile(path) as archive:
             names = archive.namelist()
-            assert "SystemStructure.ssd" in names and "AD16.ssv" in names
+            assert "SystemStructure.ssd" in names
             assert any(n.startswith("resources/") and n.endswith(".fmu") for n in names)
             for name in names:
-                ext = Path(name).suffix
-                if ext in schemas:
-                    schemas[ext].assertValid(etree.fromstring(archive.read(name)))
-        plan_system(open_package(path))
+                if Path(name).suffix in schemas:
+                    schemas[Path(name).suffix].assertValid(etree.fromstring(archive.read(name)))
+                    checked += 1
+        for variant in [None] + open_package(path).variants():
+            plan_system(open_package(path, variant))
+    for source in sorted((ROOT / "ssp").rglob("*.ss?")):
+        schemas[source.suffix].assertValid(etree.parse(str(source)))
+        checked += 1
+    assert checked >= 6 * len(packages)   # every ssd and ssv of archives and sources
+
+
+SSD_NS = {"ssd": ssp_packages.SSD, "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+          "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+          "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
+
+
+def _ssd_files(packages):
+    for path in packages.values():
+        with zipfile.ZipFile(path) as archive:
+            for name in archive.namelist():
+                if name.endswith(".ssd"):
+                    yield f"{path.stem}/{name}", etree.fromstring(archive.read(name)), archive
+
+
+def test_every_component_binds_one_set_of_its_own_variable_names(packages):
+    # portable bindings (SSP 1.0): bare FMU names, no prefix, no mapping, one set per component
+    # (libcosim applies only a component's first binding; Ecos and libcosim read no .ssm)
+    from fmpy import read_model_description
+    for label, root, archive in _ssd_files(packages):
+        assert root.find("ssd:System/ssd:ParameterBindings", SSD_NS) is None, label
+        for component in root.iterfind("ssd:System/ssd:Elements/ssd:Component", SSD_NS):
+            bindings = component.findall("ssd:ParameterBindings/ssd:ParameterBinding", SSD_NS)
+            assert len(bindings) == 1, label
+            assert bindings[0].get("prefix") is None and len(bindings[0]) == 0, label
+            with archive.open(component.get("source")) as fmu, tempfile.TemporaryDirectory() as tmp:
+                Path(tmp, "m.fmu").write_bytes(fmu.read())
+                variables = {v.name: v for v in read_model_description(str(Path(tmp, "m.fmu"))).modelVariables}
+            values = etree.fromstring(archive.read(bindings[0].get("source")))
+            names = [p.get("name") for p in values.iter(f"{{{ssp_packages.SSV}}}Parameter")]
+            assert names and all(variables[n].causality == "parameter" for n in names), label
+
+
+def test_step_size_annotations_for_libcosim_and_omsimulator_agree(packages):
+    for label, root, _ in _ssd_files(packages):
+        osp = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
+                        "/osp:Algorithm/osp:FixedStepAlgorithm", SSD_NS)
+        oms = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/oms:Annotations"
+                        "/oms:SimulationInformation/oms:FixedStepMaster", SSD_NS)
+        assert osp is not None and oms is not None, label
+        assert float(osp.get("baseStepSize")) == float(oms.get("stepSize")) > 0, label
+        # libcosim's reader takes every child of osp:Algorithm as an algorithm: no attributes there
+        assert not osp.getparent().attrib, label
 
 
 def test_ad16_set_is_the_parameter_table():
@@ -67,39 +116,78 @@ def test_ad16_set_is_the_parameter_table():
     assert values == {n: float(p.value) for n, p in PARAMETERS.items()}
 
 
-def test_hydraulics_initial_force_is_the_crane_static_force():
-    values = ssp_packages.hydraulics_from_crane({"load.mass": 3000.0, "luff.mode": 1})
+def _archive_set(package, name):
+    with zipfile.ZipFile(package) as archive:
+        root = etree.fromstring(archive.read(name))
+    return {p.get("name"): float(p[0].get("value")) if p[0].get("value") not in ("true", "false")
+            else p[0].get("value") == "true" for p in root.iter(f"{{{ssp_packages.SSV}}}Parameter")}
+
+
+def test_crane_sets_carry_every_ad16_parameter_with_the_scenario_values(packages):
+    from truck_crane.parameters import PARAMETERS
+    for system in ssp_packages.SYSTEMS:
+        carried = _archive_set(packages[system], "crane.ssv")
+        source = _archive_set_file(ROOT / "ssp" / system / "crane.ssv")
+        assert set(carried) == set(PARAMETERS)
+        for name, parameter in PARAMETERS.items():
+            assert carried[name] == source.get(name, float(parameter.value)), (system, name)
+
+
+def _archive_set_file(path):
+    root = etree.parse(str(path)).getroot()
+    return {p.get("name"): float(p[0].get("value")) for p in root.iter(f"{{{ssp_packages.SSV}}}Parameter")}
+
+
+def test_hydraulics_set_is_the_crane_static_force_and_pivot_geometry(packages):
+    carried = _archive_set(packages["luff_hydraulics"], "hydraulics.ssv")
+    crane = _archive_set_file(ROOT / "ssp" / "luff_hydraulics" / "crane.ssv")
+    assert carried == ssp_packages.hydraulics_from_crane(crane)
     # the static luff force of the 3 t case at 50 deg (kinematic-mode reaction), and the
     # stroke spans the crane's luff range
-    assert values["cylinder.initial_force"] == pytest.approx(1.96e5, rel=0.01)
-    assert 1.0 < values["cylinder.retracted_length"] < values["cylinder.retracted_length"] + values["cylinder.stroke"]
+    assert carried["cylinder.initial_force"] == pytest.approx(1.96e5, rel=0.01)
+    assert 1.0 < carried["cylinder.retracted_length"] < 2.0 < carried["cylinder.stroke"]
 
 
-CASES = [("luff_hydraulics", "hold", 10.0, ["Crane.q[12]", "Hydraulics.cylinder.force"]),
-         ("luff_hydraulics", "luff_profile", 10.0, ["Crane.q[12]", "Controller.luff.angle_reference"]),
-         ("load_limiter", "limiter_on", LIMITER_STOP, ["Crane.q[12]", "Controller.limiter.active"] + SUPPORTS),
-         ("load_limiter", "limiter_off", LIMITER_STOP, ["Crane.q[12]", "Controller.limiter.active"] + SUPPORTS),
-         ("tyres", "tyres", LIMITER_STOP, ["Crane.q[12]", "Controller.limiter.active"] + SUPPORTS)]
+ENGINES = ("fmpy", "ecos", "libcosim")
+REALS = ["Crane.q[12]"] + [f"Crane.S{i}.force" for i in range(4)]
+CASES = [("luff_hydraulics", "hold", ["Crane.q[12]", "Hydraulics.cylinder.force"]),
+         ("luff_hydraulics", None, ["Crane.q[12]", "Controller.luff.angle_reference"]),
+         ("load_limiter", None, REALS + ["Controller.limiter.active"] + SUPPORTS[4:]),
+         ("load_limiter", "limiter_off", REALS + ["Controller.limiter.active"] + SUPPORTS[4:]),
+         ("tyres", None, REALS + ["Controller.limiter.active"] + SUPPORTS[4:])]
+
+
+def _recordable(engine, variables, plan):
+    """libcosim's time series hold Real and Integer variables only."""
+    if engine != "libcosim":
+        return variables
+    return [v for v in variables
+            if plan.components[v.split(".")[0]].variables[v.split(".", 1)[1]].type in ("Real", "Integer")]
 
 
 @pytest.fixture(scope="session")
 def results(packages):
+    # every package and variant over its default experiment, as written, in every engine
     out = {}
-    for system, parameter_set, stop, variables in CASES:
-        for engine in ("fmpy", "ecos"):
-            out[system, parameter_set, engine] = _run(packages, system, engine, parameter_set, stop, variables)
+    for system, variant, variables in CASES:
+        plan = plan_system(open_package(packages[system], variant))
+        for engine in ENGINES:
+            out[system, variant, engine] = run_ssp(packages[system], engine=engine, variant=variant,
+                                                   variables=_recordable(engine, variables, plan),
+                                                   progress=False)
     return out
 
 
-@pytest.mark.parametrize("system,parameter_set", [(c[0], c[1]) for c in CASES])
-def test_engines_agree(results, system, parameter_set):
-    a, b = results[system, parameter_set, "fmpy"], results[system, parameter_set, "ecos"]
-    assert a.dtype.names == b.dtype.names and len(a) == len(b)
-    for name in a.dtype.names:
-        x, y = np.asarray(a[name], float), np.asarray(b[name], float)
+@pytest.mark.parametrize("engine,reference_engine", [("ecos", "fmpy"), ("libcosim", "fmpy"), ("libcosim", "ecos")])
+@pytest.mark.parametrize("system,variant", [(c[0], c[1]) for c in CASES])
+def test_engines_agree(results, system, variant, engine, reference_engine):
+    reference, other = results[system, variant, reference_engine], results[system, variant, engine]
+    assert len(reference) == len(other)
+    assert set(other.dtype.names) <= set(reference.dtype.names)
+    for name in other.dtype.names:
+        x, y = np.asarray(reference[name], float), np.asarray(other[name], float)
         scale = max(np.abs(x).max(), 1e-12)
-        tolerance = AGREEMENT_PROFILE if parameter_set == "luff_profile" else AGREEMENT
-        assert np.abs(x - y).max() <= tolerance * scale, name
+        assert np.abs(x - y).max() <= AGREEMENT * scale, name
 
 
 def test_hydraulics_hold_the_boom_with_the_valve_closed(results):
@@ -109,7 +197,7 @@ def test_hydraulics_hold_the_boom_with_the_valve_closed(results):
 
 
 def test_luff_follows_the_profile(results):
-    r = results["luff_hydraulics", "luff_profile", "fmpy"]
+    r = results["luff_hydraulics", None, "fmpy"]
     error = r["Controller.luff.angle_reference"] - r["Crane.q[12]"]
     assert np.abs(error).max() < TRACKING_ERROR
     assert r["Crane.q[12]"][-1] - r["Crane.q[12]"][0] == pytest.approx(np.radians(5.0), abs=TRACKING_ERROR)
@@ -125,11 +213,11 @@ def _lifted(r):
     return bool(np.any([np.asarray(r[f"Crane.S{i}.lifted"], float) > 0.5 for i in range(4)]))
 
 
-@pytest.mark.parametrize("system,parameter_set", [("load_limiter", "limiter_on"), ("tyres", "tyres")])
-def test_limiter_on_keeps_the_supports_down(results, system, parameter_set):
+@pytest.mark.parametrize("system", ["load_limiter", "tyres"])
+def test_limiter_on_keeps_the_supports_down(results, system):
     # measured (docs/ssp.md): outriggers min fraction 0.089, boom stopped at 1.217 rad;
     # tyres 0.109, stopped at 1.219 rad
-    r = results[system, parameter_set, "fmpy"]
+    r = results[system, None, "fmpy"]
     assert np.asarray(r["Controller.limiter.active"], float).max() > 0.5, "the limiter never tripped"
     assert _min_support_fraction(r) > LIMITER_THRESHOLD
     assert not _lifted(r)

@@ -1,17 +1,22 @@
 """Assemble the SSP 1.0 archives ``dist/<system>.ssp`` from ``ssp/<system>/``.
 
-The readable, versioned sources are ``ssp/<system>/SystemStructure.ssd``, the
-scenario parameter sets ``*.ssv`` and the mappings ``*.ssm``.  This module adds
-what must not be typed by hand:
+The readable, versioned sources are ``ssp/<system>/*.ssd`` (``SystemStructure.ssd``
+and its variants, SSP 1.0 section 8: further .ssd files in the archive root) and
+the parameter sets ``*.ssv``.  Every component binds exactly one set whose names
+are the FMU's own variable names, in the FMU's units (no prefix, no mapping), so
+that every SSP 1.0 engine reads the same values, including engines that apply
+only a component's first binding (libcosim) or read no parameter mapping.
 
-* ``AD16.ssv``: the AD-16 parameter set, generated from
-  :data:`truck_crane.parameters.PARAMETERS` (one place for the numbers);
-* in every scenario set that parameterizes the ``Hydraulics`` component, the
-  values computed from the crane's statics at build time
-  (:func:`hydraulics_from_crane`): the cylinder force that holds the boom at
-  t = 0 (``cylinder.initial_force``) and the cylinder's closed length and
-  stroke from the crane's pivot geometry (``cylinder.retracted_length`` =
-  pin-to-pin length at ``boom.angle_min``, ``cylinder.stroke`` = length change
+This module adds what must not be typed by hand:
+
+* the crane's set (the binding of the TruckCrane component) is completed with
+  every other AD-16 parameter from :data:`truck_crane.parameters.PARAMETERS`
+  (one place for the numbers), the scenario's values taking precedence;
+* the set bound to the LuffHydraulics component, computed from the crane's
+  statics at build time (:func:`hydraulics_from_crane`): the cylinder force that
+  holds the boom at t = 0 (``cylinder.initial_force``) and the cylinder's closed
+  length and stroke from the crane's pivot geometry (``cylinder.retracted_length``
+  = pin-to-pin length at ``boom.angle_min``, ``cylinder.stroke`` = length change
   to ``boom.angle_max``);
 * the built FMUs under ``resources/``.
 
@@ -33,33 +38,48 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 PROJECT = Path(__file__).resolve().parents[2]
 SOURCES = PROJECT / "ssp"
 SYSTEMS = ("luff_hydraulics", "load_limiter", "tyres")
-AD16_FILE = "AD16.ssv"
 AD16_SET = "AD-16"
-HYDRAULICS = "Hydraulics."
-CRANE = "Crane."
+CRANE_FMU = "TruckCrane.fmu"
+HYDRAULICS_FMU = "LuffHydraulics.fmu"
+BUILD_COMMAND = "python build_fmu.py && python -m crane_cosim.ssp_packages"
+"""How a user builds the FMUs and then the archives into dist/ (quoted in error messages)."""
 
-__all__ = ["SYSTEMS", "ad16_parameter_set", "hydraulics_from_crane", "build_package", "build_all"]
+__all__ = ["SYSTEMS", "BUILD_COMMAND", "ad16_parameter_set", "hydraulics_from_crane", "build_package", "build_all",
+           "generated_sources"]
 
 
 def _text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
     return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def _parameter_set(name: str, entries, comment: str | None = None) -> etree._ElementTree:
+    """``ssv:ParameterSet`` from ``(name, type, value, unit)`` entries."""
+    root = etree.Element(f"{{{SSV}}}ParameterSet", nsmap={"ssv": SSV})
+    root.set("version", "1.0")
+    root.set("name", name)
+    if comment:
+        root.addprevious(etree.Comment(comment))
+    listed = etree.SubElement(root, f"{{{SSV}}}Parameters")
+    for parameter, kind, value, unit in entries:
+        entry = etree.SubElement(listed, f"{{{SSV}}}Parameter", name=parameter)
+        typed = etree.SubElement(entry, f"{{{SSV}}}{kind}", value=_text(value))
+        if unit and kind == "Real":
+            typed.set("unit", unit)
+    return etree.ElementTree(root)
+
+
+def _ad16_entries():
+    from truck_crane.parameters import PARAMETERS
+
+    return [(p.name, "Integer" if p.type == "Integer" else "Real",
+             int(p.value) if p.type == "Integer" else float(p.value), p.unit) for p in PARAMETERS.values()]
 
 
 def ad16_parameter_set() -> etree._ElementTree:
     """``ssv:ParameterSet`` named ``AD-16`` with every crane parameter (value, unit)."""
-    from truck_crane.parameters import PARAMETERS
-
-    root = etree.Element(f"{{{SSV}}}ParameterSet", nsmap={"ssv": SSV})
-    root.set("version", "1.0")
-    root.set("name", AD16_SET)
-    listed = etree.SubElement(root, f"{{{SSV}}}Parameters")
-    for p in PARAMETERS.values():
-        entry = etree.SubElement(listed, f"{{{SSV}}}Parameter", name=p.name)
-        if p.type == "Integer":
-            etree.SubElement(entry, f"{{{SSV}}}Integer", value=str(int(p.value)))
-        else:
-            etree.SubElement(entry, f"{{{SSV}}}Real", value=_text(float(p.value)), unit=p.unit)
-    return etree.ElementTree(root)
+    return _parameter_set(AD16_SET, _ad16_entries())
 
 
 def hydraulics_from_crane(crane_overrides: dict) -> dict:
@@ -98,40 +118,49 @@ def hydraulics_from_crane(crane_overrides: dict) -> dict:
             "cylinder.stroke": extended - closed}
 
 
-def _parameter_value(node):
-    typed = node[0] if len(node) else None
-    if typed is None:
-        return None
-    kind = etree.QName(typed).localname
-    text = typed.get("value")
-    if kind == "Real":
-        return float(text)
-    if kind == "Integer":
-        return int(text)
-    if kind == "Boolean":
-        return text == "true"
-    return text
+def _read_entries(path: Path):
+    """``(set name, [(name, type, value, unit)])`` of a source .ssv."""
+    root = etree.parse(str(path)).getroot()
+    entries = []
+    for node in root.iter(f"{{{SSV}}}Parameter"):
+        typed = node[0]
+        kind, text = etree.QName(typed).localname, typed.get("value")
+        value = float(text) if kind == "Real" else int(text) if kind == "Integer" else text == "true"
+        entries.append((node.get("name"), kind, value, typed.get("unit")))
+    return root.get("name"), entries
 
 
-def _complete_scenario(tree: etree._ElementTree) -> etree._ElementTree:
-    """Add the build-time hydraulics values to a scenario set that binds ``Hydraulics.``."""
-    root = tree.getroot()
-    listed = root.find(f"{{{SSV}}}Parameters")
-    names = {p.get("name"): p for p in listed.iter(f"{{{SSV}}}Parameter")}
-    if not any(n.startswith(HYDRAULICS) for n in names):
-        return tree
-    crane = {n[len(CRANE):]: _parameter_value(p) for n, p in names.items() if n.startswith(CRANE)}
-    computed = hydraulics_from_crane(crane)
-    listed.append(etree.Comment(" computed by crane_cosim.ssp_packages from the crane's statics "
-                                "and pivot geometry at package-build time "))
-    for name, value in computed.items():
-        full = HYDRAULICS + name
-        if full in names:
-            raise ValueError(f"{full} is computed at build time; remove it from the source .ssv")
-        entry = etree.SubElement(listed, f"{{{SSV}}}Parameter", name=full)
-        etree.SubElement(entry, f"{{{SSV}}}Real", value=_text(value),
-                         unit="N" if name.endswith("force") else "m")
-    return tree
+def _crane_set(path: Path) -> etree._ElementTree:
+    """The crane's scenario set completed with every other AD-16 parameter."""
+    name, scenario = _read_entries(path)
+    ad16 = {entry[0]: entry for entry in _ad16_entries()}
+    unknown = [entry[0] for entry in scenario if entry[0] not in ad16]
+    if unknown:
+        raise ValueError(f"{path}: {unknown} are not TruckCrane parameters")
+    overrides = {entry[0]: entry for entry in scenario}
+    merged = [overrides.get(parameter, entry) for parameter, entry in ad16.items()]
+    comment = (f" {path.name}: the scenario values of ssp/{path.parent.name}/{path.name} and every other "
+               "AD-16 parameter (truck_crane/data/ad16.toml), written by crane_cosim.ssp_packages ")
+    return _parameter_set(name, merged, comment)
+
+
+def _hydraulics_set(crane_source: Path, system: str) -> etree._ElementTree:
+    _, scenario = _read_entries(crane_source)
+    computed = hydraulics_from_crane({entry[0]: entry[2] for entry in scenario})
+    entries = [(name, "Real", value, "N" if name.endswith("force") else "m") for name, value in computed.items()]
+    comment = (f" LuffHydraulics set of {system}, computed by crane_cosim.ssp_packages from the crane "
+               f"({crane_source.name}: static luff cylinder force at t = 0, pivot geometry) ")
+    return _parameter_set(f"{system}_hydraulics", entries, comment)
+
+
+def _bindings(ssd_path: Path):
+    """``[(component FMU file name, binding source)]`` of an ssd's components."""
+    root = etree.parse(str(ssd_path)).getroot()
+    found = []
+    for component in root.iter(f"{{{SSD}}}Component"):
+        for binding in component.iterfind(f"{{{SSD}}}ParameterBindings/{{{SSD}}}ParameterBinding"):
+            found.append((Path(component.get("source")).name, binding.get("source")))
+    return found
 
 
 def _fmu_sources(ssd_path: Path) -> list[str]:
@@ -139,23 +168,70 @@ def _fmu_sources(ssd_path: Path) -> list[str]:
     return [c.get("source") for c in root.iter(f"{{{SSD}}}Component")]
 
 
+def generated_sources(source_dir: Path) -> dict:
+    """Files of a package that the build writes: ``{name in archive: what it is}``.
+
+    Parameters
+    ----------
+    source_dir : path-like
+        ``ssp/<system>/``.
+    """
+    source_dir = Path(source_dir)
+    out = {}
+    for ssd in sorted(source_dir.glob("*.ssd")):
+        for fmu, source in _bindings(ssd):
+            if fmu == HYDRAULICS_FMU:
+                out[source] = "the LuffHydraulics set computed from the crane's statics"
+            elif fmu == CRANE_FMU:
+                out[source] = "the crane's scenario set completed with the AD-16 parameters"
+        for source in _fmu_sources(ssd):
+            out[source] = "the built FMU"
+    return out
+
+
 def build_package(system: str, fmu_dir: Path, dest: Path, sources: Path = SOURCES) -> Path:
-    """Write ``dest/<system>.ssp`` from ``sources/<system>/`` and the FMUs in ``fmu_dir``."""
+    """Write ``dest/<system>.ssp`` from ``sources/<system>/`` and the FMUs in ``fmu_dir``.
+
+    Parameters
+    ----------
+    system : str
+        Folder name under ``sources``.
+    fmu_dir : path-like
+        Folder with ``TruckCrane.fmu``, ``LuffHydraulics.fmu``, ``CraneController.fmu``.
+    dest : path-like
+        Output folder (created).
+
+    Returns
+    -------
+    pathlib.Path
+        The archive.
+    """
     src = Path(sources) / system
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = dest / f"{system}.ssp"
     write = dict(xml_declaration=True, encoding="UTF-8", pretty_print=True)
+    ssds = sorted(src.glob("*.ssd"))
+    if not (src / "SystemStructure.ssd").is_file():
+        raise FileNotFoundError(f"{src}: no SystemStructure.ssd")
+    members = {}
+    for ssd in ssds:
+        members[ssd.name] = ssd.read_bytes()
+        bindings = _bindings(ssd)
+        crane = [source for fmu, source in bindings if fmu == CRANE_FMU]
+        for fmu, source in bindings:
+            if fmu == CRANE_FMU:
+                members[source] = etree.tostring(_crane_set(src / source), **write)
+            elif fmu == HYDRAULICS_FMU:
+                if len(crane) != 1:
+                    raise ValueError(f"{ssd}: the hydraulics set needs exactly one crane binding, found {crane}")
+                members[source] = etree.tostring(_hydraulics_set(src / crane[0], system), **write)
+            else:
+                members[source] = (src / source).read_bytes()
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.write(src / "SystemStructure.ssd", "SystemStructure.ssd")
-        archive.writestr(AD16_FILE, etree.tostring(ad16_parameter_set(), **write))
-        for file in sorted(src.glob("*.ssm")):
-            archive.write(file, file.name)
-        for file in sorted(src.glob("*.ssv")):
-            parser = etree.XMLParser(remove_blank_text=True)
-            tree = _complete_scenario(etree.parse(str(file), parser))
-            archive.writestr(file.name, etree.tostring(tree, **write))
-        for source in _fmu_sources(src / "SystemStructure.ssd"):
+        for name in sorted(members):
+            archive.writestr(name, members[name])
+        for source in sorted({s for ssd in ssds for s in _fmu_sources(ssd)}):
             archive.write(Path(fmu_dir) / Path(source).name, source)
     return out
 

@@ -98,7 +98,8 @@ CONTROLLER_CONNECTORS = [("position", "input", "Real", "m"), ("velocity", "input
 
 
 def default_spec():
-    """The closed-loop Plant/Controller system as an editable dict."""
+    """The closed-loop Plant/Controller system as an editable dict (``system_bindings``:
+    optional list of system-level bindings, as the components' ``bindings``)."""
     return {
         "components": [
             {"name": "Plant", "fmu": "SspPlant", "connectors": list(PLANT_CONNECTORS),
@@ -151,12 +152,25 @@ def _transformation(parent, transformation):
         _sub(parent, "ssc:UnitConversion", unit=transformation[1])
 
 
+def _bindings(parent, bindings):
+    """``ssd:ParameterBindings`` of a component or system: dicts with ssv, optional prefix and ssm."""
+    listed = _sub(parent, "ssd:ParameterBindings")
+    for binding in bindings:
+        node = _sub(listed, "ssd:ParameterBinding", source=binding["ssv"])
+        if binding.get("prefix"):
+            node.set("prefix", binding["prefix"])
+        if binding.get("ssm"):
+            _sub(node, "ssd:ParameterMapping", source=binding["ssm"])
+
+
 def ssd_tree(spec):
     """The SystemStructure.ssd of a spec, as an lxml tree."""
     root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=NS)
     root.set("version", "1.0")
     root.set("name", "closed_loop")
     system = _sub(root, "ssd:System", name="closed_loop")
+    if spec.get("system_bindings"):
+        _bindings(system, spec["system_bindings"])
     elements = _sub(system, "ssd:Elements")
     for component in spec["components"]:
         node = _sub(elements, "ssd:Component", name=component["name"],
@@ -168,13 +182,7 @@ def ssd_tree(spec):
             if unit:
                 typed.set("unit", unit)
         if component.get("bindings"):
-            bindings = _sub(node, "ssd:ParameterBindings")
-            for binding in component["bindings"]:
-                binding_node = _sub(bindings, "ssd:ParameterBinding", source=binding["ssv"])
-                if binding.get("prefix"):
-                    binding_node.set("prefix", binding["prefix"])
-                if binding.get("ssm"):
-                    _sub(binding_node, "ssd:ParameterMapping", source=binding["ssm"])
+            _bindings(node, component["bindings"])
     connections = _sub(system, "ssd:Connections")
     for start_element, start_connector, end_element, end_connector, transformation in spec["connections"]:
         node = _sub(connections, "ssd:Connection", startElement=start_element, startConnector=start_connector,

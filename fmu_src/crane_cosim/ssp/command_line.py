@@ -16,7 +16,7 @@ from .runner import ENGINES, run_ssp
 
 def build_parser():
     """The argparse parser of the ``ssp`` command."""
-    parser = argparse.ArgumentParser(prog="ssp", description="Run SSP 1.0 packages on fmpy or Ecos.")
+    parser = argparse.ArgumentParser(prog="ssp", description="Run SSP 1.0 packages on fmpy, Ecos or libcosim.")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="simulate a .ssp archive or unpacked package directory")
     run.add_argument("package", help="FILE.ssp or a directory with SystemStructure.ssd")
@@ -25,6 +25,7 @@ def build_parser():
                      help="coupling algorithm; gauss-seidel steps components in ssd order")
     run.add_argument("--step", type=float, help="macro step size [s] (default: package annotation)")
     run.add_argument("--stop", type=float, help="stop time [s] (default: ssd:DefaultExperiment)")
+    run.add_argument("--variant", help="run the variant NAME.ssd of the package instead of SystemStructure.ssd")
     run.add_argument("--parameter-set", help="apply only this ssv:ParameterSet")
     run.add_argument("--output", "-o", help="CSV result file (default: <system>.csv in the current folder, "
                      "<system> the package's file or folder name)")
@@ -33,6 +34,7 @@ def build_parser():
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     check = commands.add_parser("check", help="validate a package without simulating")
     check.add_argument("package")
+    check.add_argument("--variant")
     check.add_argument("--parameter-set")
     return parser
 
@@ -48,8 +50,11 @@ def _check(arguments):
     from .ssd_reader import open_package
     from .validation import plan_system
 
-    plan = plan_system(open_package(arguments.package), arguments.parameter_set)
-    print(f"{arguments.package}: {len(plan.components)} components, {len(plan.connections)} connections: ok")
+    structure = open_package(arguments.package, arguments.variant)
+    plan = plan_system(structure, arguments.parameter_set)
+    variants = structure.variants()
+    listed = f"; variants: {', '.join(variants)}" if variants else ""
+    print(f"{arguments.package}: {len(plan.components)} components, {len(plan.connections)} connections{listed}: ok")
 
 
 def main_ssp(argv=None):
@@ -75,7 +80,7 @@ def main_ssp(argv=None):
         result = run_ssp(arguments.package, engine=arguments.engine, master=arguments.master,
                          step=arguments.step, stop=arguments.stop, parameter_set=arguments.parameter_set,
                          output=arguments.output, variables=arguments.variables,
-                         progress=not arguments.no_progress)
+                         progress=not arguments.no_progress, variant=arguments.variant)
     except SSPError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -1,12 +1,16 @@
 """Parameter values (.ssv) and parameter mappings (.ssm) of SSP 1.0.
 
-A :class:`ParameterBinding` of a component holds one parameter set and an
-optional mapping.  :func:`resolve_binding` turns it into the values that are
-applied to the component's FMU variables:
+A :class:`ParameterBinding` of a component or of the system holds one
+parameter set and an optional mapping.  :func:`resolve_binding` turns it into
+the names and values that are then resolved against the FMU variables (of the
+component, or hierarchically ``Component.variable`` for a system binding):
 
-1. if the binding has a ``prefix``, only parameters whose names start with it
-   are taken, and the prefix is stripped;
-2. a mapping entry whose ``source`` is the parameter name renames it to the
+1. the binding's ``prefix`` is prepended to every name in the parameter source
+   (SSP 1.0: "prepended to all names in the parameter source prior to
+   processing the normal name resolution or name mapping rules"), so a set
+   written for one component, with bare names, can be bound at system level
+   with ``prefix="Component."``;
+2. a mapping entry whose ``source`` is the (prefixed) name renames it to the
    entry's ``target`` and transforms a Real value with
    ``ssc:LinearTransformation`` (``target = factor * value + offset``) or
    ``ssc:UnitConversion``; parameters without a mapping entry keep their name.
@@ -57,7 +61,7 @@ class MappingEntry:
 
 @dataclass
 class ParameterBinding:
-    """An ``ssd:ParameterBinding`` of a component."""
+    """An ``ssd:ParameterBinding`` of a component or of the system."""
 
     parameter_set: ParameterSet
     mapping: list[MappingEntry] = field(default_factory=list)
@@ -182,11 +186,7 @@ def resolve_binding(binding, units):
     by_source = {entry.source: entry for entry in binding.mapping}
     resolved = []
     for parameter in binding.parameter_set.parameters:
-        name = parameter.name
-        if binding.prefix:
-            if not name.startswith(binding.prefix):
-                continue
-            name = name[len(binding.prefix):]
+        name = binding.prefix + parameter.name
         value, unit = parameter.value, parameter.unit
         origin = f"{binding.parameter_set.origin}: parameter {parameter.name!r}"
         entry = by_source.get(name)

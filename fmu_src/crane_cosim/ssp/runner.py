@@ -17,7 +17,7 @@ from .masters import MASTERS, FixedStepMaster
 from .ssd_reader import open_package
 from .validation import plan_system
 
-ENGINES = ("fmpy", "ecos")
+ENGINES = ("fmpy", "ecos", "libcosim")
 PROGRESS_MIN_STEPS = 500
 """Runs with fewer macro steps than this show no progress bar."""
 
@@ -67,31 +67,37 @@ class _InterruptFlag:
             signal.signal(signal.SIGINT, self._previous)
 
 
-def _make_engine(engine, plan, columns, master, start_time, step_size):
+def _make_engine(engine, plan, columns, master, step_size, path):
     recorded = [name for name, _ in columns]
     if engine == "fmpy":
         return FixedStepMaster(plan, recorded, master)
+    if engine in ("ecos", "libcosim") and master != "jacobi":
+        raise SSPError(f"the {'Ecos' if engine == 'ecos' else 'libcosim'} engine has only a Jacobi master "
+                       f"(fixed_step_algorithm), not {master!r}")
     if engine == "ecos":
         from .ecos_engine import EcosEngine
-        if master != "jacobi":
-            raise SSPError(f"the Ecos engine has only a Jacobi master (fixed_step_algorithm), not {master!r}")
         return EcosEngine(plan, recorded, step_size)
+    if engine == "libcosim":
+        from .libcosim_engine import LibcosimEngine
+        return LibcosimEngine(plan, recorded, step_size, path)
     raise SSPError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
 
 
 def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, parameter_set=None,
-            output=None, variables=None, progress=True):
+            output=None, variables=None, progress=True, variant=None):
     """Simulate an SSP 1.0 package.
 
     Parameters
     ----------
     path : path-like
         A ``.ssp`` archive or an unpacked package directory.
-    engine : {'fmpy', 'ecos'}
+    engine : {'fmpy', 'ecos', 'libcosim'}
         ``'fmpy'``: this package's masters on fmpy's FMU2Slave;
-        ``'ecos'``: the Ecos co-simulation engine (ecospy).
+        ``'ecos'``: the Ecos co-simulation engine (ecospy), on a copy of the
+        package that Ecos 0.7 parses; ``'libcosim'``: libcosim (libcosimpy)
+        reading the package as written.
     master : {'jacobi', 'gauss-seidel'}
-        Coupling algorithm (Ecos: Jacobi only).
+        Coupling algorithm (Ecos, libcosim: Jacobi only).
     step : float, optional
         Macro step size [s]; default from the package's step-size annotation.
     stop : float, optional
@@ -104,6 +110,9 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
         Extra ``'Component.variable'`` names to record.
     progress : bool
         Show a tqdm progress bar for runs of many steps.
+    variant : str, optional
+        Run the variant ``<variant>.ssd`` of the package instead of
+        SystemStructure.ssd.
 
     Returns
     -------
@@ -116,10 +125,14 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
         For a malformed package or inconsistent settings.
     SimulationInterrupted
         On Ctrl-C; the CSV then holds every completed step.
+    RuntimeError
+        When an FMU or the engine fails during the run (the message quotes the
+        FMU's own log message where it gave one); the CSV holds every
+        completed step.
     """
     if master not in MASTERS:
         raise SSPError(f"unknown master {master!r}; choose one of {', '.join(MASTERS)}")
-    structure = open_package(path)
+    structure = open_package(path, variant)
     plan = plan_system(structure, parameter_set)
     experiment = structure.default_experiment
     start_time = experiment.start_time
@@ -129,7 +142,7 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
         raise SSPError("no step size: give one or annotate ssd:DefaultExperiment with stepSize")
     n_steps, time_at = time_grid(start_time, stop_time, step_size)
     columns = result_columns(plan, variables)
-    simulation = _make_engine(engine, plan, columns, master, start_time, step_size)
+    simulation = _make_engine(engine, plan, columns, master, step_size, path)
     writer = None
     try:
         writer = CsvResultWriter(columns, output)

@@ -1,9 +1,17 @@
-"""Reading an SSP 1.0 package: SystemStructure.ssd, its .ssv and .ssm files.
+"""Reading an SSP 1.0 package: SystemStructure.ssd (or a variant), its .ssv and .ssm files.
 
 :func:`open_package` accepts a ``.ssp`` archive (extracted into a temporary
 directory that lives as long as the returned :class:`SystemStructure`) or an
-unpacked directory.  Only flat systems (FMU components directly under the
-root system) are supported.
+unpacked directory.  Further ``.ssd`` files in the package root are variants
+of the system (SSP 1.0); ``variant="NAME"`` reads ``NAME.ssd`` instead of
+SystemStructure.ssd.  Only flat systems (FMU components directly under the
+root system) are supported.  Parameter bindings are read from the components
+and from the system itself (``ssd:System/ssd:ParameterBindings``).
+
+The fixed step size is read from ``ssd:DefaultExperiment`` annotations of the
+types in :data:`STEP_SIZE_ANNOTATIONS` (the one libcosim reads, this
+project's own) and from OMSimulator's system annotation; where several are
+given they must agree.
 """
 
 import tempfile
@@ -19,8 +27,15 @@ from .parameter_files import (SSC, SSM, SSV, VALUE_TYPES, ParameterBinding, load
 from .units import LinearTransformation, Unit, UnitConversion
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-STEP_SIZE_ANNOTATION = "org.truck-crane-fmu.cosimulation"
-"""Annotation type under ``ssd:DefaultExperiment`` whose element carries ``stepSize``."""
+DEFAULT_SSD = "SystemStructure.ssd"
+STEP_SIZE_ANNOTATIONS = {
+    "com.opensimulationplatform": ("{http://opensimulationplatform.com/SSP/OSPAnnotations}FixedStepAlgorithm",
+                                   "baseStepSize"),
+    "org.truck-crane-fmu.cosimulation": ("{urn:truck-crane-fmu:cosimulation}FixedStepMaster", "stepSize"),
+}
+"""``ssd:DefaultExperiment`` annotation types: (element carrying the step size, its attribute)."""
+OMS_ANNOTATION = "org.openmodelica"
+"""``ssd:System`` annotation type of OMSimulator; its ``oms:FixedStepMaster`` carries ``stepSize``."""
 
 CONNECTOR_TYPES = VALUE_TYPES          # ssc types a connector or a parameter can carry
 
@@ -97,16 +112,22 @@ class SystemStructure:
     units: dict[str, Unit]
     default_experiment: DefaultExperiment
     directory: Path
+    system_bindings: list[ParameterBinding] = field(default_factory=list)
+    ssd_name: str = DEFAULT_SSD
     _temporary: object = None
 
     def parameter_set_names(self):
         """Names of all parameter sets bound anywhere in the system."""
         names = []
-        for component in self.components.values():
-            for binding in component.parameter_bindings:
-                if binding.parameter_set.name not in names:
-                    names.append(binding.parameter_set.name)
+        bindings = [b for component in self.components.values() for b in component.parameter_bindings]
+        for binding in bindings + self.system_bindings:
+            if binding.parameter_set.name not in names:
+                names.append(binding.parameter_set.name)
         return names
+
+    def variants(self):
+        """Names of the variants in the package (``NAME.ssd`` besides SystemStructure.ssd)."""
+        return sorted(path.stem for path in self.directory.glob("*.ssd") if path.name != DEFAULT_SSD)
 
 
 def _float_attribute(element, name, label):
@@ -129,17 +150,31 @@ def _read_connector(node, component_name):
     return Connector(name, kind, type_name, unit)
 
 
-def _read_binding(node, directory, component_name):
-    label = f"component {component_name!r} ParameterBinding"
+def _missing(directory, name, label):
+    """The error for a file the package lacks, saying how to build it when the build writes it."""
+    from crane_cosim import ssp_packages
+
+    generated = ssp_packages.generated_sources(directory).get(name)
+    if generated is None:
+        return SSPError(f"{label}: {name!r} not found in the package")
+    return SSPError(f"{label}: {name!r} not found: {directory.name}/ is a package source, {name} is "
+                    f"{generated}, written by the package build; build the archives with "
+                    f"`{ssp_packages.BUILD_COMMAND}` and run dist/{directory.name}.ssp")
+
+
+def _read_binding(node, directory, owner):
+    label = f"{owner} ParameterBinding"
     if node.get("source"):
         source = node.get("source")
+        if not (directory / source).is_file():
+            raise _missing(directory, source, label)
         root = load_xml(directory / source, label)
         parameter_set = parse_parameter_set(root, source)
     else:
         values = node.find(f"{{{SSD}}}ParameterValues/{{{SSV}}}ParameterSet")
         if values is None:
             raise SSPError(f"{label}: neither a source nor inline ssd:ParameterValues")
-        parameter_set = parse_parameter_set(values, f"{component_name} inline values")
+        parameter_set = parse_parameter_set(values, f"{owner} inline values")
     mapping, mapping_origin = [], None
     mapping_node = node.find(f"{{{SSD}}}ParameterMapping")
     if mapping_node is not None:
@@ -147,7 +182,7 @@ def _read_binding(node, directory, component_name):
             mapping_origin = mapping_node.get("source")
             root = load_xml(directory / mapping_origin, label)
         else:
-            mapping_origin = f"{component_name} inline mapping"
+            mapping_origin = f"{owner} inline mapping"
             root = mapping_node.find(f"{{{SSM}}}ParameterMapping")
             if root is None:
                 raise SSPError(f"{label}: empty ssd:ParameterMapping")
@@ -164,12 +199,12 @@ def _read_component(node, directory):
         raise SSPError(f"component {name!r}: type {kind!r} is not supported (FMUs only)")
     fmu_path = directory / source
     if not fmu_path.is_file():
-        raise SSPError(f"component {name!r}: FMU {source!r} not found in the package")
+        raise _missing(directory, source, f"component {name!r}: FMU")
     connectors = {}
     for connector_node in node.iterfind(f"{{{SSD}}}Connectors/{{{SSD}}}Connector"):
         connector = _read_connector(connector_node, name)
         connectors[connector.name] = connector
-    bindings = [_read_binding(binding, directory, name)
+    bindings = [_read_binding(binding, directory, f"component {name!r}")
                 for binding in node.iterfind(f"{{{SSD}}}ParameterBindings/{{{SSD}}}ParameterBinding")]
     return Component(name, source, fmu_path, connectors, bindings)
 
@@ -188,30 +223,49 @@ def _read_connection(node):
     return connection
 
 
+def _step_sizes(root):
+    """``{annotation type: step size}`` of every step-size annotation in the ssd."""
+    found = {}
+    node = root.find(f"{{{SSD}}}DefaultExperiment")
+    annotations = [] if node is None else list(node.iterfind(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation"))
+    for annotation in annotations:
+        tag, attribute = STEP_SIZE_ANNOTATIONS.get(annotation.get("type"), (None, None))
+        for element in annotation.iter(tag) if tag else ():
+            found[annotation.get("type")] = _float_attribute(element, attribute, f"{annotation.get('type')} annotation")
+    system = root.find(f"{{{SSD}}}System")
+    for annotation in system.iterfind(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation") if system is not None else ():
+        if annotation.get("type") != OMS_ANNOTATION:
+            continue
+        for element in annotation.iter():
+            if etree.QName(element).localname == "FixedStepMaster" and element.get("stepSize") is not None:
+                found[OMS_ANNOTATION] = _float_attribute(element, "stepSize", f"{OMS_ANNOTATION} annotation")
+    return found
+
+
 def _read_default_experiment(root):
     node = root.find(f"{{{SSD}}}DefaultExperiment")
     experiment = DefaultExperiment()
+    steps = _step_sizes(root)
+    if len(set(steps.values())) > 1:
+        raise SSPError(f"step-size annotations disagree: {', '.join(f'{k} {v!r}' for k, v in steps.items())}")
+    experiment.step_size = next(iter(steps.values()), None)
     if node is None:
         return experiment
     label = "ssd:DefaultExperiment"
     experiment.start_time = _float_attribute(node, "startTime", label) or 0.0
     experiment.stop_time = _float_attribute(node, "stopTime", label)
-    for annotation in node.iterfind(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation"):
-        if annotation.get("type") != STEP_SIZE_ANNOTATION:
-            continue
-        for element in annotation.iter():
-            if element.get("stepSize") is not None:
-                experiment.step_size = _float_attribute(element, "stepSize", label)
     return experiment
 
 
-def read_system_structure(directory):
-    """Read ``SystemStructure.ssd`` from an unpacked package directory.
+def read_system_structure(directory, variant=None):
+    """Read ``SystemStructure.ssd`` (or ``<variant>.ssd``) from an unpacked package directory.
 
     Parameters
     ----------
     directory : path-like
         Directory holding SystemStructure.ssd.
+    variant : str, optional
+        Read ``<variant>.ssd`` instead.
 
     Returns
     -------
@@ -224,7 +278,11 @@ def read_system_structure(directory):
         a nested system or an unsupported element.
     """
     directory = Path(directory)
-    root = load_xml(directory / "SystemStructure.ssd", "package")
+    ssd_name = DEFAULT_SSD if variant is None else f"{variant}.ssd"
+    if variant is not None and not (directory / ssd_name).is_file():
+        others = sorted(p.stem for p in directory.glob("*.ssd") if p.name != DEFAULT_SSD)
+        raise SSPError(f"unknown variant {variant!r} (the package has {', '.join(map(repr, others)) or 'none'})")
+    root = load_xml(directory / ssd_name, "package")
     if root.tag != f"{{{SSD}}}SystemStructureDescription":
         raise SSPError("SystemStructure.ssd: root is not an ssd:SystemStructureDescription")
     system = root.find(f"{{{SSD}}}System")
@@ -240,21 +298,26 @@ def read_system_structure(directory):
             raise SSPError(f"component {component.name!r}: defined twice")
         components[component.name] = component
     connections = [_read_connection(node) for node in system.iterfind(f"{{{SSD}}}Connections/{{{SSD}}}Connection")]
+    system_bindings = [_read_binding(node, directory, "system")
+                       for node in system.iterfind(f"{{{SSD}}}ParameterBindings/{{{SSD}}}ParameterBinding")]
     units = {}
     for node in root.iterfind(f"{{{SSD}}}Units/{{{SSC}}}Unit"):
         unit = Unit.from_element(node)
         units[unit.name] = unit
     return SystemStructure(root.get("name", ""), root.get("version", ""), system.get("name", ""),
-                           components, connections, units, _read_default_experiment(root), directory)
+                           components, connections, units, _read_default_experiment(root), directory,
+                           system_bindings, ssd_name)
 
 
-def open_package(path):
+def open_package(path, variant=None):
     """Open a ``.ssp`` archive or an unpacked package directory.
 
     Parameters
     ----------
     path : path-like
         A ``.ssp`` (zip) file or a directory with SystemStructure.ssd.
+    variant : str, optional
+        Open the variant ``<variant>.ssd`` instead of SystemStructure.ssd.
 
     Returns
     -------
@@ -264,7 +327,7 @@ def open_package(path):
     """
     path = Path(path)
     if path.is_dir():
-        return read_system_structure(path)
+        return read_system_structure(path, variant)
     if not path.is_file():
         raise SSPError(f"package {str(path)!r} not found")
     if not zipfile.is_zipfile(path):
@@ -272,6 +335,6 @@ def open_package(path):
     temporary = tempfile.TemporaryDirectory(prefix="ssp_")
     with zipfile.ZipFile(path) as archive:
         archive.extractall(temporary.name)
-    structure = read_system_structure(temporary.name)
+    structure = read_system_structure(temporary.name, variant)
     structure._temporary = temporary
     return structure

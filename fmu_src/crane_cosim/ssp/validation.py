@@ -10,7 +10,7 @@ transformation, parameter bindings to unknown variables or outside the
 variable's min/max.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from fmpy import read_model_description
 
@@ -164,7 +164,8 @@ def plan_system(structure, parameter_set=None):
     parameter_set : str, optional
         Apply only the parameter bindings whose ``ssv:ParameterSet`` has this
         name; by default every binding is applied, in document order (later
-        bindings override earlier ones).
+        bindings override earlier ones), the system's bindings after the
+        components' (they take precedence, SSP 1.0).
 
     Returns
     -------
@@ -196,6 +197,20 @@ def plan_system(structure, parameter_set=None):
             for parameter in resolve_binding(binding, structure.units):
                 _check_parameter(component, parameter, by_name)
                 plans[component.name].parameters.append(parameter)
+    # system-level bindings come last: SSP 1.0 gives them precedence over component bindings
+    for binding in structure.system_bindings:
+        if parameter_set is not None and binding.parameter_set.name != parameter_set:
+            continue
+        for parameter in resolve_binding(binding, structure.units):
+            component_name, _, variable = parameter.variable.partition(".")
+            if component_name not in structure.components or not variable:
+                raise SSPError(f"system ParameterBinding: {parameter.origin}: {parameter.variable!r} names no "
+                               f"component variable (Component.variable; components: "
+                               f"{', '.join(structure.components)})")
+            component = structure.components[component_name]
+            resolved = replace(parameter, variable=variable)
+            _check_parameter(component, resolved, plans[component_name].variables)
+            plans[component_name].parameters.append(resolved)
     connections = [_plan_connection(connection, structure, plans) for connection in structure.connections]
     seen_ends = {}
     for connection in connections:
