@@ -17,6 +17,7 @@ from truck_crane.api import result_dtype, run_scenario
 from truck_crane.parameters import ParameterError, resolve_parameters
 
 from . import build as build_module
+from . import chart as chart_module
 from . import sweep as sweep_module
 from .fmu_run import ensure_fmu, run_scenario_fmu
 from .plots import plot_result
@@ -98,6 +99,13 @@ def build_parser() -> argparse.ArgumentParser:
                                          "and the SSP packages (luff_hydraulics.ssp, load_limiter.ssp, "
                                          "tyres.ssp) into dist/; the same as python build_fmu.py.")
     build_module.add_arguments(build)
+
+    chart = verbs.add_parser("chart", help="rated-load chart: capacity over radius per boom length, outriggers and tyres",
+                             description="Rated capacity over working radius for each boom length, on "
+                                         "outriggers and on tyres, as chart.csv and chart.png. Rule: "
+                                         + chart_module.RULE_SOURCE + " (options change the percentages); "
+                                         "least stable of boom over rear, side and front; stability only.")
+    chart_module.add_arguments(chart)
 
     verbs.add_parser("ssp", help="SSP packages: ssp run FILE.ssp ..., ssp check FILE.ssp (see ssp --help)",
                      add_help=False)
@@ -216,7 +224,12 @@ def cmd_sweep(args) -> int:
     return sweep_module.main_sweep(args)
 
 
-VERBS = {"demo": cmd_demo, "run": cmd_run, "plot": cmd_plot, "build": cmd_build, "sweep": cmd_sweep}
+def cmd_chart(args) -> int:
+    return chart_module.main_chart(args)
+
+
+VERBS = {"demo": cmd_demo, "run": cmd_run, "plot": cmd_plot, "build": cmd_build, "sweep": cmd_sweep,
+         "chart": cmd_chart}
 
 
 def main(argv=None) -> int:
@@ -230,7 +243,8 @@ def main(argv=None) -> int:
 
     try:
         return VERBS[args.verb](args)
-    except (ScenarioFileError, ParameterError, SweepError, UsageError, FileNotFoundError) as exc:
+    except (ScenarioFileError, ParameterError, SweepError, UsageError, FileNotFoundError,
+            chart_module.ChartError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except _Interrupted as exc:
