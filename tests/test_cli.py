@@ -130,7 +130,7 @@ def test_missing_scenario_file(tmp_path):
     assert done.returncode == 2 and done.stderr.startswith("error: ") and done.stderr.count("\n") == 1
 
 
-@pytest.mark.parametrize("verb", ["demo", "run", "sweep", "plot", "build", "ssp"])
+@pytest.mark.parametrize("verb", ["demo", "run", "sweep", "plot", "build", "ssp", "chart", "animate"])
 def test_help_on_every_verb(verb):
     done = cli(verb, "--help")
     assert done.returncode == 0 and "usage:" in done.stdout

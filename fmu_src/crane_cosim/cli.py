@@ -16,6 +16,7 @@ from truck_crane import scenarios
 from truck_crane.api import result_dtype, run_scenario
 from truck_crane.parameters import ParameterError, resolve_parameters
 
+from . import animate as animate_module
 from . import build as build_module
 from . import chart as chart_module
 from . import sweep as sweep_module
@@ -106,6 +107,13 @@ def build_parser() -> argparse.ArgumentParser:
                                          + chart_module.RULE_SOURCE + " (options change the percentages); "
                                          "least stable of boom over rear, side and front; stability only.")
     chart_module.add_arguments(chart)
+
+    anim = verbs.add_parser("animate", help="animated GIF (and MP4 with ffmpeg) of a result: side and top view",
+                            description="Animate a result CSV: chassis, supports with load bars, deflected "
+                                        "boom, rope and load, side and top view, drawn from the result's "
+                                        "q[0]..q[17]. GIF (matplotlib + Pillow); also MP4 where ffmpeg is "
+                                        "on PATH.")
+    animate_module.add_arguments(anim)
 
     verbs.add_parser("ssp", help="SSP packages: ssp run FILE.ssp ..., ssp check FILE.ssp (see ssp --help)",
                      add_help=False)
@@ -224,12 +232,22 @@ def cmd_sweep(args) -> int:
     return sweep_module.main_sweep(args)
 
 
+def cmd_animate(args) -> int:
+    try:
+        return animate_module.main_animate(
+            args, lambda text: load_scenario(_resolve_scenario_path(text)).parameters)
+    except ValueError as exc:
+        if isinstance(exc, (ScenarioFileError, ParameterError)):
+            raise
+        raise UsageError(f"{args.csv}: cannot animate ({exc})") from None
+
+
 def cmd_chart(args) -> int:
     return chart_module.main_chart(args)
 
 
 VERBS = {"demo": cmd_demo, "run": cmd_run, "plot": cmd_plot, "build": cmd_build, "sweep": cmd_sweep,
-         "chart": cmd_chart}
+         "chart": cmd_chart, "animate": cmd_animate}
 
 
 def main(argv=None) -> int:

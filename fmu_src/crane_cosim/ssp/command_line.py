@@ -16,7 +16,7 @@ from .runner import ENGINES, run_ssp
 
 def build_parser():
     """The argparse parser of the ``ssp`` command."""
-    parser = argparse.ArgumentParser(prog="ssp", description="Run SSP 1.0 packages on fmpy, Ecos or libcosim.")
+    parser = argparse.ArgumentParser(prog="truck-crane ssp", description="Run SSP 1.0 packages on fmpy, Ecos or libcosim.")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="simulate a .ssp archive or unpacked package directory")
     run.add_argument("package", help="FILE.ssp or a directory with SystemStructure.ssd")
