@@ -76,7 +76,8 @@ def run_with_sub_step(scenario: Scenario, h_sub: float) -> np.ndarray:
     out = np.empty(n + 1, dtype=result_dtype())
     view = out.view(float).reshape(n + 1, -1)
     u = sim.inputs.copy()
-    profiles = [(INPUT_INDEX[k], p) for k, p in scenario.commands.items()]
+    profiles = [(INPUT_INDEX[k], p if callable(p) else (lambda t, c=float(p): c))
+                for k, p in scenario.commands.items()]
     view[0, 0], view[0, 1:] = 0.0, sim.outputs()
     for k in range(n):
         for i, p in profiles:

@@ -3,10 +3,12 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from truck_crane.scenarios import table1_case
+from truck_crane.scenarios import overload_liftoff, paper_case, table1_case
+from truck_crane.simulator import CraneSimulator
 
 from .context import Context, Section, g, md_table, run_with_sub_step, sub_step
 
@@ -47,6 +49,48 @@ def _study(ctx, case, duration, forced, max_steps=MAX_STEPS):
     return cols, rows, dev
 
 
+CORNER_KEYS = ("q[8]", "q[14]", "q[0]", "q[13]", "rope.force", "S0.force", "S2.force", "bearing.moment")
+# Stiff corners of the allowed parameter range, each in the run that enters the state
+# it stiffens: (label, overrides, scenario factory, duration [s], full report only)
+CORNERS = (
+    ("defaults, slack lift (taut rope, contact release)", {}, lambda **o: table1_case(3, **o), 3.0, False),
+    ("hoist.rope_EA = 1e9, slack lift", {"hoist.rope_EA": 1e9}, lambda **o: table1_case(3, **o), 3.0, False),
+    ("hoist.rope_EA = 1e9, tight lift", {"hoist.rope_EA": 1e9}, lambda **o: table1_case(1, **o), 3.0, False),
+    ("hoist.rope_EA = 1e10 (max), slack lift", {"hoist.rope_EA": 1e10}, lambda **o: table1_case(3, **o), 3.0, True),
+    ("load.ground_stiffness = 1e10, partial lift (case 2)", {"load.ground_stiffness": 1e10},
+     lambda **o: table1_case(2, **o), 2.0, True),
+    ("ground.stiffness 1e10, outrigger.stiffness 1e11 (max), overload lift-off",
+     {"ground.stiffness": 1e10, "outrigger.stiffness": 1e11},
+     lambda duration, **o: replace(overload_liftoff(duration), parameters={**overload_liftoff().parameters, **o}),
+     12.0, True),
+    ("tyre.stiffness = 1e9 (max), tight lift on tyres", {"support.mode": 1, "tyre.stiffness": 1e9},
+     lambda **o: table1_case(1, **o), 3.0, True),
+    ("boom.EI 1e12 (max, both planes), paper case II", {"boom.EI_vertical": 1e12, "boom.EI_horizontal": 1e12},
+     lambda **o: paper_case(2, **o), 0.5, True),
+)
+
+
+def corner_study(label, over, factory, duration, log=print) -> dict:
+    """Peaks at the simulator's own sub-step against a reference at a tenth of it."""
+    sc = factory(duration=duration, **over)
+    sim = CraneSimulator(sc.parameters)
+    sim.initialize()
+    h, cause = sim.sub_step, sim.sub_step_cause
+    t0 = time.perf_counter()
+    a = run_with_sub_step(sc, h)
+    t1 = time.perf_counter()
+    b = run_with_sub_step(sc, h / 10)
+    log(f"  corner {label}: sub-step {h * 1e3:.3g} ms in {t1 - t0:.1f} s, reference in {time.perf_counter() - t1:.1f} s")
+    dev = {}
+    for n in CORNER_KEYS:
+        pa, pb = float(np.abs(a[n]).max()), float(np.abs(b[n]).max())
+        if pb > 0:
+            dev[n] = abs(pa / pb - 1)
+    worst = max(dev, key=dev.get)
+    return {"sub_step": h, "cause": cause, "dev": dev, "worst": worst, "worst_dev": dev[worst],
+            "max_dev_without_rope": max(v for k, v in dev.items() if k != "rope.force")}
+
+
 def section_convergence(ctx: Context) -> Section:
     t0 = time.perf_counter()
     from .table1 import durations
@@ -56,6 +100,10 @@ def section_convergence(ctx: Context) -> Section:
     cols1, rows1, dev1 = _study(ctx, 1, d3, (), (0.005, 0.0025) if ctx.short else MAX_STEPS)
     numbers = {"case3": {c[0]: {"sub_step": c[1], "peaks": c[2]} for c in cols3}, "case3_dev": dev3,
                "case1": {c[0]: {"sub_step": c[1], "peaks": c[2]} for c in cols1}, "case1_dev": dev1}
+    corners = {c[0]: corner_study(*c[:4], log=ctx.log) for c in CORNERS if ctx.short is False or not c[4]}
+    numbers["corners"] = corners
+    crows = [[k, f"{c['sub_step'] * 1e3:.3g}", f"`{c['cause']}`", f"{100 * c['worst_dev']:.2f} % ({c['worst']})",
+              f"{100 * c['max_dev_without_rope']:.2f} %"] for k, c in corners.items()]
     subs3 = [c[1] for c in cols3[:len(MAX_STEPS)]]
     if len(set(round(h, 12) for h in subs3)) == 1:
         case3_note = (f"with the load on its ground contact the stability bound is {subs3[0] * 1e3:.3g} ms, "
@@ -80,5 +128,26 @@ start lies in RK4's stability region.
 active limit:
 
 {md_table(["output"] + [c[0] for c in cols1], rows1)}
+
+**Stiff corners of the allowed parameter range.** The sub-step is chosen from every
+contact state a run can enter (`truck_crane.substep`): 80 % of RK4's stability
+limit over the linearized modes at the start and, for runs that start with the load on
+the ground, at the static state with the load hanging on the taut rope; the same for
+the hook load's bounce on the rope (at the shortest rope, where it is stiffest) and on
+the ground contact, which a lift-off from the ground also resolves (h |lambda| <= 0.7),
+not only keeps stable; a drive's speed follower bounds it too. Each corner is run in the scenario that enters the state it
+stiffens, at the sub-step the simulator chooses, against a reference at a tenth of it
+(peaks of {", ".join(CORNER_KEYS)}){" — the stiffest corners in the full report only" if ctx.short else ""}:
+
+{md_table(["corner", "sub-step [ms]", "limited by", "largest peak change vs 10x finer", "without rope.force"], crows)}
+
+A stiff rope (EA of 1e9 N and more) on a load that the slack-rope lift yanks off the
+ground chatters: the rope goes slack and taut again at its own frequency (about 50 Hz),
+faster than the 10 ms output interval, so the sampled peak of `rope.force` depends on
+the phase at which the output grid meets the chatter; the positions, the boom and
+bearing and the support forces converge there too (last column). Stiffnesses at the
+top of their allowed ranges force sub-steps of microseconds (a beam EI of 1e13 N m^2,
+a bearing tilt stiffness of 1e12 N m/rad, a contact damping of 1e9 N s/m); the
+simulator then logs one warning naming the parameter and the sub-step.
 """
     return Section("convergence", "Convergence in the sub-step", md, numbers, time.perf_counter() - t0)

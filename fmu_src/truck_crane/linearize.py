@@ -107,17 +107,20 @@ def rk4_amplification(z):
     return 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
 
 
-def rk4_step_limit(eigenvalues) -> float:
-    """Largest step h for which RK4 amplifies no mode more than the exact solution does
-    (|R(h lambda)| <= max(1, |exp(h lambda)|)), i.e. every eigenvalue lies inside RK4's
-    stability region. The first crossing of the boundary along each eigenvalue's ray is
-    bracketed on a grid of h |lambda| (step 0.01, up to 4: the region ends below 3) and
-    refined by 40 bisections (to about 1e-14). Infinite if no eigenvalue limits the step."""
-    lam = np.asarray(eigenvalues, dtype=complex)
-    lam = lam[np.abs(lam) > 0]
-    if lam.size == 0:
-        return math.inf
-    ray = lam / np.abs(lam)
+def rk4_step_limits(eigenvalues) -> np.ndarray:
+    """Per eigenvalue, the largest step h for which RK4 amplifies that mode no more than
+    the exact solution does (|R(h lambda)| <= max(1, |exp(h lambda)|)), i.e. h lambda
+    lies inside RK4's stability region; infinite where the mode does not limit the
+    step. The first crossing of the boundary along each eigenvalue's ray is bracketed on
+    a grid of h |lambda| (step 0.01, up to 4: the region ends below 3) and refined by 40
+    bisections (to about 1e-14)."""
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    out = np.full(lam.shape, math.inf)
+    mag = np.abs(lam)
+    nz = mag > 0
+    if not nz.any():
+        return out
+    ray = lam[nz] / mag[nz]
 
     def outside(t, ray):
         z = t * ray
@@ -127,13 +130,22 @@ def rk4_step_limit(eigenvalues) -> float:
     bad = outside(t[None, :], ray[:, None])
     limiting = bad.any(axis=1)
     if not limiting.any():
-        return math.inf
+        return out
     first = np.argmax(bad[limiting], axis=1)
     hi = t[first]
     lo = np.where(first > 0, t[np.maximum(first - 1, 0)], 0.0)
-    ray = ray[limiting]
+    r = ray[limiting]
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        out = outside(mid, ray)
-        hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
-    return float(np.min(lo / np.abs(lam[limiting])))
+        o = outside(mid, r)
+        hi, lo = np.where(o, mid, hi), np.where(o, lo, mid)
+    idx = np.flatnonzero(nz)[limiting]
+    out[idx] = lo / mag[idx]
+    return out
+
+
+def rk4_step_limit(eigenvalues) -> float:
+    """Largest step h for which every eigenvalue lies inside RK4's stability region
+    (the smallest of :func:`rk4_step_limits`); infinite if no eigenvalue limits it."""
+    lim = rk4_step_limits(eigenvalues)
+    return float(lim.min()) if lim.size else math.inf

@@ -14,11 +14,9 @@ import numpy as np
 
 from .model import I_ED, I_EI, I_LU, N_Q, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
-from .linearize import first_order_eigenvalues, rk4_step_limit
+from .substep import choose_sub_step, warn_if_tiny
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
 from .statics import initial_state, unloaded_static_state
-
-STABILITY_MARGIN = 0.8   # sub-step at 80 % of RK4's stability limit: room for contact changes
 
 SIDES = ((0, 1), (2, 3), (0, 2), (1, 3))     # front, rear, left, right support pairs
 
@@ -69,13 +67,9 @@ class CraneSimulator:
         self.model.q8_unloaded = float(unloaded[8])
         if fast is not None:
             fast.set_q8_unloaded(self.model.q8_unloaded)
-        # bound the RK4 sub-step by RK4's stability region over all linearized modes
-        lam = first_order_eigenvalues(self.model, self.x, rhs=fast.rhs if fast else None)
-        if len(self.model.drives.kinematic):
-            # a kinematic drive's speed follower is a first-order lag: eigenvalue -1/tau
-            lam = np.append(lam, -1.0 / self.model.tau)
-        limit = rk4_step_limit(lam)
-        self.sub_step = min(self.model.par["solver.max_step"], STABILITY_MARGIN * limit)
+        # the RK4 sub-step from every contact state the run can enter (truck_crane.substep)
+        self.sub_step, self.sub_step_cause = choose_sub_step(self.model, self.x, fast)
+        warn_if_tiny(self.sub_step, self.sub_step_cause, self.model.par)
         if self.model.hoist_mode == 1:
             self.inputs[INPUT_INDEX["hoist.force"]] = u0[6]
         self.t = float(t0)
