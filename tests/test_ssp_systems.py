@@ -17,7 +17,7 @@ from lxml import etree
 
 import fmpy
 from crane_cosim import ssp_packages
-from crane_cosim.ssp import open_package, plan_system, run_ssp
+from crane_cosim.ssp import SSPError, open_package, plan_system, run_ssp
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMAS = Path(fmpy.__file__).parent / "ssp" / "schema"
@@ -230,3 +230,53 @@ def test_limiter_off_lets_a_support_lift_off(results):
     assert _lifted(r)
     assert _min_support_fraction(r) == pytest.approx(0.0, abs=1e-9)
     assert r["Crane.q[12]"][-1] == pytest.approx(1.08, abs=1e-3)
+
+
+def _refusing_package(packages, tmp_path):
+    """tyres with 39 t: no static equilibrium, the crane logs why and refuses every step."""
+    directory = tmp_path / "refusing"
+    with zipfile.ZipFile(packages["tyres"]) as archive:
+        archive.extractall(directory)
+    crane = directory / "crane.ssv"
+    tree = etree.parse(str(crane))
+    for parameter in tree.iter(f"{{{ssp_packages.SSV}}}Parameter"):
+        if parameter.get("name") == "load.mass":
+            parameter[0].set("value", "39000.0")
+    tree.write(str(crane))
+    return directory
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_refusing_fmu_fails_the_run_in_every_engine_with_its_own_message(packages, tmp_path, engine):
+    package = _refusing_package(packages, tmp_path)
+    output = tmp_path / f"{engine}.csv"
+    done = subprocess.run([sys.executable, "-m", "crane_cosim.ssp", "run", str(package), "--engine", engine,
+                           "-o", str(output), "--no-progress"], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert done.returncode == 1, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    assert "initialization failed" in lines[0] and "no static equilibrium" in lines[0], lines[0]
+    rows = output.read_text().splitlines()
+    assert len(rows) == 2 and rows[1].startswith("0.0,")   # header and the row at t = 0, kept
+
+
+def test_a_source_folder_run_says_how_to_build_the_package():
+    done = subprocess.run([sys.executable, "-m", "crane_cosim.ssp", "run", str(ROOT / "ssp" / "luff_hydraulics"),
+                           "--no-progress"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1
+    assert f"`{ssp_packages.BUILD_COMMAND}`" in done.stderr and "dist/luff_hydraulics.ssp" in done.stderr
+
+
+def test_libcosim_unresolved_parameters_fail_the_run(packages, tmp_path):
+    # a name libcosim cannot resolve is only a warning in its log; the engine counts them
+    from crane_cosim.ssp.libcosim_engine import LibcosimEngine
+    directory = tmp_path / "typo"
+    with zipfile.ZipFile(packages["tyres"]) as archive:
+        archive.extractall(directory)
+    plan = plan_system(open_package(directory))
+    controller = directory / "controller.ssv"
+    controller.write_text(controller.read_text().replace('name="luff.kp"', 'name="luff.kpp"'))
+    with pytest.raises(SSPError, match=r"libcosim left 1 parameter\(s\) unresolved.*luff.kpp"):
+        LibcosimEngine(plan, ["Crane.q[12]"], 0.01, directory)

@@ -41,8 +41,8 @@ SYSTEMS = ("luff_hydraulics", "load_limiter", "tyres")
 AD16_SET = "AD-16"
 CRANE_FMU = "TruckCrane.fmu"
 HYDRAULICS_FMU = "LuffHydraulics.fmu"
-BUILD_COMMAND = "python build_fmu.py && python -m crane_cosim.ssp_packages"
-"""How a user builds the FMUs and then the archives into dist/ (quoted in error messages)."""
+BUILD_COMMAND = "python build_fmu.py"
+"""How a user builds the FMUs and the archives into dist/ (quoted in error messages)."""
 
 __all__ = ["SYSTEMS", "BUILD_COMMAND", "ad16_parameter_set", "hydraulics_from_crane", "build_package", "build_all",
            "generated_sources"]

@@ -22,6 +22,15 @@ The run is driven with ``step(1)`` per macro step rather than
 ``step_until`` (whose ``while t < t_end`` loop on an accumulated time can
 take one step too many); Ecos's own clock accumulates ``t += h``, but the
 result rows carry the exact grid times of the runner.
+
+Failures: Ecos 0.7 ignores the status of ``fmi2DoStep`` (a refusing FMU just
+keeps its values) and passes no FMU log messages on.  Ecos runs in this
+process, and the shipped FMUs are pythonfmu FMUs whose Python slaves log
+through ``pythonfmu.Fmi2Slave.log``; while the engine runs, that method also
+hands every message of status error or fatal to :class:`PythonfmuErrors`, and
+a step after which an FMU has logged one fails with the FMU's first message.
+An FMU of another kind that refuses a step without such a message goes
+unnoticed in Ecos (use the fmpy or libcosim engine for it).
 """
 
 import os
@@ -132,6 +141,37 @@ def write_ecos_package(plan, directory):
     return directory
 
 
+class PythonfmuErrors:
+    """Error messages logged by the in-process pythonfmu slaves while installed.
+
+    Wraps ``pythonfmu.fmi2slave.Fmi2Slave.log`` (the original still runs);
+    :meth:`remove` restores it.
+    """
+
+    def __init__(self):
+        from pythonfmu.enums import Fmi2Status
+        from pythonfmu.fmi2slave import Fmi2Slave
+
+        self.messages = []
+        self._class = Fmi2Slave
+        self._original = Fmi2Slave.log
+        threshold = int(Fmi2Status.error)
+        original, messages = self._original, self.messages
+
+        def log(slave, msg, status=Fmi2Status.ok, category=None, debug=None):
+            if int(status) >= threshold:
+                messages.append(" ".join(str(msg).split()))
+            return original(slave, msg, status, category, debug)
+
+        Fmi2Slave.log = log
+
+    def remove(self):
+        """Put the original ``Fmi2Slave.log`` back."""
+        if self._original is not None:
+            self._class.log = self._original
+            self._original = None
+
+
 class EcosEngine:
     """Runs a :class:`~crane_cosim.ssp.validation.SystemPlan` in Ecos.
 
@@ -157,10 +197,12 @@ class EcosEngine:
             component, variable = full_name.split(".", 1)
             self._types[full_name] = plan.components[component].variables[variable].type
         self._directory = tempfile.TemporaryDirectory(prefix="ecos_ssp_")
+        self._errors = PythonfmuErrors()
         package = write_ecos_package(plan, self._directory.name)
         try:
             self.simulation = EcosSimulation(step_size, ssp_path=str(package))
         except Exception as error:
+            self._errors.remove()
             raise SSPError(f"Ecos could not load the package: {error}") from None
         self._has_parameters = any(component.parameters for component in plan.components.values())
 
@@ -177,12 +219,22 @@ class EcosEngine:
         return self.read_recorded()
 
     def step(self, time, step_size):
-        """One Ecos step (``step(1)``); ``time`` and ``step_size`` are Ecos's own."""
-        self.simulation.step(1)
+        """One Ecos step (``step(1)``); ``time`` and ``step_size`` are Ecos's own.
+
+        Raises
+        ------
+        RuntimeError
+            If an FMU has logged an error (it then refuses its steps), with its first message.
+        """
+        if not self._errors.messages:
+            self.simulation.step(1)
+        if self._errors.messages:
+            raise RuntimeError(f"Ecos step from t={time:g} s: an FMU refused: {self._errors.messages[0]}")
         return self.read_recorded()
 
     def close(self):
         """Terminate and free the Ecos simulation, remove the package copy."""
+        self._errors.remove()
         simulation = getattr(self, "simulation", None)
         if simulation is not None:
             try:

@@ -1,11 +1,48 @@
-"""One FMU of a system, driven through fmpy's :class:`~fmpy.fmi2.FMU2Slave`."""
+"""One FMU of a system, driven through fmpy's :class:`~fmpy.fmi2.FMU2Slave`.
+
+The FMU is instantiated with logging on and a logger that keeps its warning
+and error messages, so that a failing call is reported with the FMU's own
+words (:meth:`FmuInstance.failure`), not only fmpy's status code.
+"""
 
 import shutil
+from ctypes import byref
 
-from fmpy import extract
-from fmpy.fmi2 import FMU2Slave
+from fmpy import calloc, extract, free
+from fmpy.fmi1 import FMICallException, printLogMessage
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.logging import addLoggerProxy
 
 from .errors import SSPError
+
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+_SINKS = {}
+"""Instance name -> message lists of the open instances of that name."""
+_CALLBACKS = []
+
+
+def _log(component, instance_name, status, category, message):
+    sinks = _SINKS.get(instance_name.decode(errors="replace"))
+    if not sinks:  # an instance opened elsewhere in this process: fmpy's default behaviour
+        printLogMessage(component, instance_name, status, category, message)
+    elif 0 < status < len(STATUS_NAMES):
+        text = " ".join(message.decode(errors="replace").split())
+        for sink in sinks:
+            sink.append((STATUS_NAMES[status], text))
+
+
+def _callbacks():
+    """The one callback structure of all instances: fmpy's variadic-logger proxy is process-wide,
+    so messages are told apart by the instance name they carry."""
+    if not _CALLBACKS:
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(_log)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        _CALLBACKS.append(callbacks)
+    return _CALLBACKS[0]
 
 
 def _coerce(type_name, value):
@@ -36,6 +73,16 @@ class FmuInstance:
                                modelIdentifier=description.coSimulation.modelIdentifier,
                                instanceName=plan.name)
         self._instantiated = False
+        self.messages = []
+        """``(status name, message)`` of every warning or error the FMU logged."""
+        _SINKS.setdefault(plan.name, []).append(self.messages)
+
+    def failure(self, call, error):
+        """One-line description of a failed FMI call, quoting the FMU's first error message."""
+        quoted = [text for status, text in self.messages if status in ("error", "fatal")] or \
+            [text for _, text in self.messages]
+        said = f": {quoted[0]}" if quoted else " (the FMU logged no message)"
+        return f"component {self.name!r}: {call} returned {error}{said}"
 
     def _grouped(self, names):
         groups = {}
@@ -86,8 +133,12 @@ class FmuInstance:
 
     def instantiate(self, start_time, stop_time):
         """Instantiate, set up the experiment and apply the bound parameters."""
-        self.slave.instantiate()
+        self.slave.instantiate(callbacks=_callbacks(), loggingOn=True)
         self._instantiated = True
+        categories = [c for c in self.plan.model_description.logCategories
+                      if c.name in ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")]
+        if categories:  # pythonfmu forwards only the messages of categories switched on
+            self.slave.setDebugLogging(True, [c.name for c in categories])
         self.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
         try:
             self.set({parameter.variable: parameter.value for parameter in self.plan.parameters})
@@ -95,8 +146,24 @@ class FmuInstance:
             raise SSPError(f"component {self.name!r}: setting parameters failed ({error})") from None
 
     def do_step(self, time, step_size):
-        """Advance from ``time`` by ``step_size``."""
-        self.slave.doStep(currentCommunicationPoint=time, communicationStepSize=step_size)
+        """Advance from ``time`` by ``step_size``.
+
+        Raises
+        ------
+        RuntimeError
+            If the FMU does not return fmi2OK (or fmi2Warning), with its own message.
+        """
+        try:
+            self.slave.doStep(currentCommunicationPoint=time, communicationStepSize=step_size)
+        except FMICallException as error:
+            raise RuntimeError(self.failure(f"fmi2DoStep at t={time:g} s", _status(error))) from None
+
+    def call(self, name, *arguments):
+        """Call an fmpy method of the slave; a non-OK status raises RuntimeError with the FMU's message."""
+        try:
+            return getattr(self.slave, name)(*arguments)
+        except FMICallException as error:
+            raise RuntimeError(self.failure(name, _status(error))) from None
 
     def close(self):
         """Terminate, free the instance and delete the extracted FMU."""
@@ -110,4 +177,12 @@ class FmuInstance:
                 self.slave.fmi2FreeInstance(self.slave.component)
         finally:
             self._instantiated = False
+            sinks = _SINKS.get(self.name, [])
+            if any(sink is self.messages for sink in sinks):
+                sinks[:] = [sink for sink in sinks if sink is not self.messages]
             shutil.rmtree(self._directory, ignore_errors=True)
+
+
+def _status(error):
+    status = getattr(error, "status", None)
+    return STATUS_NAMES[status] if isinstance(status, int) and 0 <= status < len(STATUS_NAMES) else str(error)

@@ -26,7 +26,7 @@ takes that step and returns the step-0 sample.
 
 libcosim logs to the process's standard output (file descriptor 1); the
 engine diverts it into a temporary file for the run, to count unresolved
-bindings and to quote an FMU's own error message when a step fails.
+bindings and to quote an FMU's first error message when a step fails.
 """
 
 import ctypes
@@ -140,7 +140,8 @@ class LibcosimEngine:
         except AssertionError:
             self._log.close()
             raise SSPError(f"libcosim could not load the package: {self._last_error()}") from None
-        unresolved = UNRESOLVED.findall(self._log.text())
+        # libcosim applies each set twice (as a named set and as the default), so it warns twice
+        unresolved = list(dict.fromkeys(UNRESOLVED.findall(self._log.text())))
         if unresolved:
             self.close()
             raise SSPError(f"libcosim left {len(unresolved)} parameter(s) unresolved, first: {unresolved[0]}")
@@ -204,7 +205,7 @@ class LibcosimEngine:
 
     def _fmu_message(self):
         messages = FMU_MESSAGE.findall(self._log.text())
-        return " ".join(messages[-1].split()) if messages else None
+        return " ".join(messages[0].split()) if messages else None
 
     def _step(self, time):
         if not self.execution.step(1):

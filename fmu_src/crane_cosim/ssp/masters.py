@@ -102,13 +102,13 @@ class FixedStepMaster:
         for instance in self.instances.values():
             instance.instantiate(start_time, stop_time)
         for instance in self.instances.values():
-            instance.slave.enterInitializationMode()
+            instance.call("enterInitializationMode")
         for _ in range(max(1, len(names))):
             self._read_outputs(names)
             if not self._exchange(names):
                 break
         for instance in self.instances.values():
-            instance.slave.exitInitializationMode()
+            instance.call("exitInitializationMode")
         self._read_outputs(names)
         self._exchange(names)
         return self.read_recorded()
