@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
 from .model import N_Q, CraneModel
 
@@ -34,6 +33,7 @@ def stiffness_and_mass(model: CraneModel, x0: np.ndarray, coords=None, h: float 
 
 def natural_modes(model: CraneModel, x0: np.ndarray, coords=None):
     """Angular frequencies [rad/s] (ascending) and mode shapes (columns, over coords)."""
+    import scipy.linalg      # here, not at module level: off the FMU's start-up path
     K, M, coords = stiffness_and_mass(model, x0, coords)
     w2, shapes = scipy.linalg.eigh(K, M)
     return np.sqrt(np.clip(w2, 0.0, None)), shapes, coords

@@ -315,10 +315,11 @@ def _check_frame_layout(model) -> None:
     W = np.asarray(model.W)
     if np.any(W[:4, 4:]) or np.any(W[4:, 4:] - np.diag(np.diag(W[4:, 4:]))):
         raise OSError("the native mass assembly expects W = rigid upper block + point masses")
-    rng = np.random.default_rng(0)
-    q = 0.1 * rng.standard_normal(M.N_Q)
+    # a generic state (no zero, no symmetry); not numpy.random: 8 ms of imports at start-up
+    k = np.arange(M.N_Q)
+    q = 0.1 * np.sin(1.0 + 2.3 * k)
     q[12], q[13], q[15] = 0.8, 5.0, max(float(model.par["boom.length_start"]), 1.0)
-    _, J, _ = model.eom.generators(q, rng.standard_normal(M.N_Q), model.p)
+    _, J, _ = model.eom.generators(q, np.cos(0.7 + 1.9 * k), model.p)
     other = [c for c in range(M.N_Q) if c not in _FRAME_COLS]
     loose = [c for c in other if c not in _BOOM_COLS]
     if np.any(J[:4][:, :, other]) or np.any(J[4:14][:, :, loose]):

@@ -1,13 +1,24 @@
-"""Initial state from static equilibrium for the actual load state (paper eq. 13)."""
+"""Initial state from static equilibrium for the actual load state (paper eq. 13).
+
+Solved by Newton's method with a backtracking line search on the model's evaluation
+(the native one where there is one) and its Jacobian by central differences: no scipy
+on the FMU's start-up path. ``scipy.optimize.root`` stays as a fallback, imported and
+logged only when Newton does not reach the residual tolerance.
+"""
 from __future__ import annotations
 
+import logging
+
 import numpy as np
-from scipy.optimize import root
 
 from .model import ELASTIC, FORCE, I_LU, N_Q, N_X, CraneModel
 from .parameters import ParameterError
 
+log = logging.getLogger(__name__)
+
 ELASTIC_COORDS = [0, 1, 2, 3, 4, 5, 6, 7, 8, 14]
+#: an equilibrium is accepted when every force residual is below this share of the weight
+RESIDUAL_TOL = 1e-8
 
 
 class EquilibriumError(RuntimeError):
@@ -103,13 +114,12 @@ def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndar
             cols.append((residual(y + e) - residual(y - e)) / (2 * h))
         return np.array(cols).T
 
-    sol = root(residual, x[unknown], jac=jacobian, method="hybr", options={"xtol": 1e-14})
-    # judged by the force residual (relative to the weight), not by the solver's status:
+    # judged by the force residual (relative to the weight), not by a solver's status:
     # with stiffnesses of 1e13 the round-off floor of the coordinates is reached first
-    if np.max(np.abs(residual(sol.x))) > 1e-8:
-        raise EquilibriumError(f"no static equilibrium found ({sol.message}); "
-                               "the crane may tip over with this load and configuration")
-    x[unknown] = sol.x
+    y, why = newton(residual, jacobian, x[unknown])
+    if y is None:
+        y, why = _scipy_root(residual, jacobian, x[unknown], why)
+    x[unknown] = y
     set_rope(x)
     if case == 1:
         _, d = evaluate(x, u, diagnostics=True)
@@ -118,3 +128,52 @@ def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndar
                                  float(v["hoist.rope_length_start"] + d["r"][14, 2] - model.ground_contact_z),
                                  reason=None)
     return x, u
+
+
+def newton(residual, jacobian, y0, max_iter: int = 40, max_halvings: int = 30):
+    """Root of ``residual`` by Newton steps with backtracking (Armijo) on |r|^2.
+
+    Goes on below :data:`RESIDUAL_TOL` while |r| still falls quadratically (by 1e3 and
+    more per step): stops at the round-off floor. Returns ``(y, None)``, or
+    ``(None, reason)`` if the tolerance was not reached (singular Jacobian, no
+    descent, iterations)."""
+    y = np.array(y0, dtype=float)
+    r = residual(y)
+    f = float(r @ r)
+    for _ in range(max_iter):
+        if f == 0.0:
+            return y, None
+        try:
+            dy = np.linalg.solve(jacobian(y), -r)
+        except np.linalg.LinAlgError:
+            return (y, None) if _small(r) else (None, "singular Jacobian")
+        t = 1.0
+        for _ in range(2 if _small(r) else max_halvings):
+            y_new = y + t * dy
+            r_new = residual(y_new)
+            f_new = float(r_new @ r_new)
+            if f_new <= (1.0 - 1e-4 * t) * f:       # sufficient decrease (grad f . dy = -2f)
+                break
+            t *= 0.5
+        else:                                       # no descent: the floor, or no root
+            return (y, None) if _small(r) else (None, f"no descent at |r| = {np.sqrt(f):.3g}")
+        y, r, f_old, f = y_new, r_new, f, f_new
+        if _small(r) and f > 1e-6 * f_old:          # no longer quadratic: round-off floor
+            return y, None
+    return (y, None) if _small(r) else (None, f"{max_iter} iterations, |r| = {np.sqrt(f):.3g}")
+
+
+def _small(r) -> bool:
+    return bool(np.all(np.abs(r) <= RESIDUAL_TOL))
+
+
+def _scipy_root(residual, jacobian, y0, why: str):
+    """The fallback: scipy's hybrid Powell method from the same start (logged)."""
+    from scipy.optimize import root
+    sol = root(residual, y0, jac=jacobian, method="hybr", options={"xtol": 1e-14})
+    if not _small(residual(sol.x)):
+        log.info("static equilibrium: Newton failed (%s), scipy.optimize.root too (%s)", why, sol.message)
+        raise EquilibriumError(f"no static equilibrium found ({why}; {sol.message}); "
+                               "the crane may tip over with this load and configuration")
+    log.warning("static equilibrium: Newton failed (%s); solved by the scipy.optimize.root fallback", why)
+    return sol.x, None
