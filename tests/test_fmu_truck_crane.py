@@ -424,6 +424,47 @@ def test_the_fmu_runs_its_bundled_packages(fmu, tmp_path):
     assert "truck_crane from" in out.stdout and "fmu_src" not in out.stdout, out.stdout
 
 
+def test_start_up_imports_no_scipy(fmu, tmp_path):
+    """A fresh host that instantiates, initializes (static equilibrium, sub-step
+    choice) and steps the FMU has not imported scipy: it costs more than the run."""
+    code = (
+        "import sys, os\n"
+        "from fmpy import read_model_description, extract\n"
+        "from fmpy.fmi2 import FMU2Slave\n"
+        "md = read_model_description(sys.argv[1])\n"
+        "s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName='a',\n"
+        "              modelIdentifier=md.coSimulation.modelIdentifier)\n"
+        "s.instantiate(); s.setupExperiment(startTime=0.0)\n"
+        "s.enterInitializationMode(); s.exitInitializationMode()\n"
+        "s.doStep(0.0, 0.01)\n"
+        "print('modules:', sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'truck_crane'}))\n"
+        "sys.stdout.flush(); os._exit(0)\n")
+    import subprocess
+    import sys
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True,
+                         cwd=tmp_path, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "modules: ['truck_crane']" in out.stdout, out.stdout
+
+
+def test_fmu_bundles_the_win64_kernel_beside_the_linux_one(fmu):
+    """Both libraries of the current sources in resources/truck_crane/_native/: the
+    loader takes the one named for the host's platform (tests/test_native_win64.py)."""
+    import os
+    import shutil
+    import zipfile
+    from truck_crane import native_build
+    if not shutil.which(native_build.MINGW_CC):
+        if os.environ.get("CI"):
+            pytest.fail("CI must install gcc-mingw-w64-x86-64 to bundle the win64 kernel")
+        pytest.skip("mingw-w64 not installed: the FMU carries no win64 kernel")
+    with zipfile.ZipFile(fmu) as zf:
+        libs = sorted(n.rsplit("/", 1)[1] for n in zf.namelist() if "/_native/libcrane_eom-" in n)
+    assert libs == sorted([native_build.library_name(),
+                           native_build.library_name(native_build.WIN64_TAG)]), libs
+
+
 def test_force_hoist_mode_starts_from_the_static_rope_force(md, unzipped):
     """hoist.mode = 1: the hoist.force input defaults to the static rope force."""
     parameters = {"hoist.mode": 1}

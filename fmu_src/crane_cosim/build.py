@@ -66,6 +66,15 @@ def _build_native(log, verbose):
     except OSError as exc:          # no compiler: the FMU falls back to the Python kernels
         print(f"warning: native crane kernel not built ({exc}); the FMU uses the Python kernels",
               file=sys.stderr)
+    # the win64 DLL beside it, cross-compiled with mingw-w64, for Windows hosts
+    from truck_crane.native_build import build_native_win64
+    try:
+        path = build_native_win64()
+        if verbose:
+            log(f"native crane kernel for win64: {path}")
+    except OSError as exc:
+        print(f"warning: win64 crane kernel not built ({exc}); on Windows the FMU uses the "
+              "Python kernels", file=sys.stderr)
 
 
 def build(dest=None, only=None, verbose=False, log=print) -> list[Path]:

@@ -13,6 +13,12 @@ library and compiler :func:`load_native` raises ``OSError`` and
 
 Numerics: ``-O3`` without ``-ffast-math`` (IEEE semantics, no reassociation, no FMA
 contraction: ``-ffp-contract=off``), so the kernels agree with Python to rounding.
+
+Windows hosts: :func:`build_native_win64` cross-compiles the same sources with
+mingw-w64 (``x86_64-w64-mingw32-gcc``) into ``libcrane_eom-win_amd64-<hash>.dll``
+beside the host's library, the name the loader looks for on 64-bit Windows
+(``sysconfig.get_platform()`` is ``win-amd64`` there); libgcc is linked statically,
+so the DLL needs only KERNEL32.dll and the C runtime msvcrt.dll.
 """
 from __future__ import annotations
 
@@ -23,15 +29,14 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import sysconfig
 import tempfile
 from pathlib import Path
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "library_path", "library_name",
-           "source_hash", "load_library"]
+__all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64", "library_path",
+           "library_name", "source_hash", "load_library"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c",
@@ -39,17 +44,21 @@ SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src"
 HEADERS = (PACKAGE_DIR / "native_src" / "crane_step.h",)
 CFLAGS = ("-O3", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-fast-math")
 LIBS = ("-lm",)
+#: the win64 cross-compiler (Debian: gcc-mingw-w64-x86-64) and its platform tag
+MINGW_CC = "x86_64-w64-mingw32-gcc"
+WIN64_TAG = "win_amd64"
+_WIN64_FLAGS = ("-static-libgcc",)        # no libgcc_s DLL to ship beside it
 
 
+def _platform_tag(platform: str | None = None) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", platform or sysconfig.get_platform())
 
-def _platform_tag() -> str:
-    return re.sub(r"[^A-Za-z0-9]+", "_", sysconfig.get_platform())
 
-
-def _suffix() -> str:
-    if sys.platform == "win32":
+def _suffix(tag: str | None = None) -> str:
+    tag = tag or _platform_tag()          # win32, win_amd64, win_arm64, macosx_..., linux_...
+    if tag.startswith("win"):
         return ".dll"
-    if sys.platform == "darwin":
+    if tag.startswith("macosx"):
         return ".dylib"
     return ".so"
 
@@ -64,8 +73,10 @@ def source_hash() -> str:
     return h.hexdigest()[:12]
 
 
-def library_name() -> str:
-    return f"libcrane_eom-{_platform_tag()}-{source_hash()}{_suffix()}"
+def library_name(tag: str | None = None) -> str:
+    """File name of the library for platform ``tag`` (default: this interpreter's)."""
+    tag = tag or _platform_tag()
+    return f"libcrane_eom-{tag}-{source_hash()}{_suffix(tag)}"
 
 
 def _cache_dirs() -> list[Path]:
@@ -118,29 +129,59 @@ def build_native(dest: str | os.PathLike | None = None, force: bool = False) -> 
     cc = _compiler()
     if cc is None:
         raise OSError("no C compiler found (set CC or install gcc/clang) to build the native crane kernel")
+    return _build_into(dirs, name, cc, _platform_tag(), (), force)
+
+
+def build_native_win64(dest: str | os.PathLike | None = None, force: bool = False) -> Path:
+    """Cross-compile the library for 64-bit Windows with mingw-w64 and return its path.
+
+    Same sources, flags and hash as :func:`build_native`; the DLL goes into ``dest``
+    (default: the package's ``_native`` directory, so that the FMU bundles it beside
+    the host's library).
+
+    Raises
+    ------
+    OSError
+        mingw-w64 is not installed (``MINGW_CC`` on PATH), or compilation failed.
+    """
+    cc = shutil.which(os.environ.get("MINGW_CC", MINGW_CC))
+    if cc is None:
+        raise OSError(f"no {MINGW_CC} found (Debian: apt-get install gcc-mingw-w64-x86-64) "
+                      "to cross-compile the native crane kernel for Windows")
+    dirs = [Path(dest)] if dest is not None else _cache_dirs()[:1]
+    return _build_into(dirs, library_name(WIN64_TAG), cc, WIN64_TAG, _WIN64_FLAGS, force)
+
+
+def _build_into(dirs, name: str, cc: str, tag: str, extra: tuple, force: bool) -> Path:
     last_error = None
+    suffix = _suffix(tag)
     for d in dirs:
         target = d / name
         if target.is_file() and not force:
             return target
         try:
             d.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=_suffix(), dir=d)
+            fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=suffix, dir=d)
             os.close(fd)
         except OSError as exc:
             last_error = exc
             continue
         try:
-            objects = [_compile_object(cc, src, d / ".obj") for src in SOURCES]   # hidden: not bundled
-            _run([cc, *CFLAGS, *map(str, objects), "-o", tmp, *LIBS])
+            objects = [_compile_object(cc, src, d / ".obj", tag) for src in SOURCES]   # hidden: not bundled
+            _run([cc, *_flags(tag), *extra, *map(str, objects), "-o", tmp, *LIBS])
             os.replace(tmp, target)          # atomic: concurrent builders never see half a file
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
         log.info("built native crane kernel %s", target)
-        _remove_stale(d, name)
+        _remove_stale(d, name, tag)
         return target
     raise OSError(f"no writable directory for the native crane kernel ({last_error})")
+
+
+def _flags(tag: str) -> tuple:
+    # -fPIC means nothing for a Windows DLL (mingw warns about it)
+    return tuple(f for f in CFLAGS if f != "-fPIC") if tag.startswith("win") else CFLAGS
 
 
 def _run(cmd: list[str]) -> None:
@@ -149,22 +190,22 @@ def _run(cmd: list[str]) -> None:
         raise OSError(f"compiling the native crane kernel failed:\n{' '.join(cmd)}\n{res.stderr}")
 
 
-def _compile_object(cc: str, src: Path, obj_dir: Path) -> Path:
+def _compile_object(cc: str, src: Path, obj_dir: Path, tag: str) -> Path:
     """Object file of one source, cached by a hash of that source, the headers and the
     flags (the generated kernel takes most of the compile time and changes rarely)."""
     h = hashlib.sha256(src.read_bytes())
     for path in HEADERS:
         h.update(path.read_bytes())
-    h.update(" ".join(CFLAGS).encode())
-    obj = obj_dir / f"{src.stem}-{_platform_tag()}-{h.hexdigest()[:12]}.o"
+    h.update(" ".join(_flags(tag)).encode())
+    obj = obj_dir / f"{src.stem}-{tag}-{h.hexdigest()[:12]}.o"
     if not obj.is_file():
         obj_dir.mkdir(parents=True, exist_ok=True)
-        for old in obj_dir.glob(f"{src.stem}-{_platform_tag()}-*.o"):
+        for old in obj_dir.glob(f"{src.stem}-{tag}-*.o"):
             old.unlink(missing_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".o", dir=obj_dir)
         os.close(fd)
         try:
-            _run([cc, *[f for f in CFLAGS if f != "-shared"], "-I", str(HEADERS[0].parent),
+            _run([cc, *[f for f in _flags(tag) if f != "-shared"], "-I", str(HEADERS[0].parent),
                   "-c", str(src), "-o", tmp])
             os.replace(tmp, obj)
         finally:
@@ -173,9 +214,9 @@ def _compile_object(cc: str, src: Path, obj_dir: Path) -> Path:
     return obj
 
 
-def _remove_stale(d: Path, keep: str) -> None:
-    """Delete libraries of this platform built from other sources."""
-    for old in d.glob(f"libcrane_eom-{_platform_tag()}-*{_suffix()}"):
+def _remove_stale(d: Path, keep: str, tag: str) -> None:
+    """Delete libraries of platform ``tag`` built from other sources."""
+    for old in d.glob(f"libcrane_eom-{tag}-*{_suffix(tag)}"):
         if old.name != keep:
             try:
                 old.unlink()

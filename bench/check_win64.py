@@ -1,0 +1,202 @@
+"""Does the win64 build of the native crane kernel compute what the Linux build does?
+
+Usage::
+
+    python bench/check_win64.py [--duration 10] [--tol 1e-12]
+
+Cross-compiles the kernel with mingw-w64 (``truck_crane.native_build.build_native_win64``,
+Debian package gcc-mingw-w64-x86-64) and ``bench/win64_harness.c`` into a Windows
+program, and runs it under wine (Debian package wine64 or wine) on every shipped
+scenario (``truck_crane.scenarios.ALL``, ``--duration`` simulated seconds each, the
+commands sampled as ``run_scenario`` does). The harness loads the DLL with
+LoadLibrary/GetProcAddress and calls, at the static start state, ``crane_rhs``,
+``crane_evaluate`` (all diagnostics), ``crane_generators`` and ``crane_potential``,
+then ``crane_advance`` every communication step (state and outputs). The same
+calls on the Linux library (through ``truck_crane.native``) give the reference.
+
+Each step starts from the state (and tipping latch) the Linux library started it
+from, so a difference is what one call computes differently. Printed per scenario:
+how many numbers were compared, how many are bit-identical, and the largest
+difference relative to the largest |value| of the same quantity (an array of the
+evaluation at the start, or one state or output over the run). Exit
+status 1 if that exceeds ``--tol``, 2 if mingw-w64 or wine is missing. The last
+column is the same measure with the Windows run stepping on from its own states (a
+free run): where the C runtimes' sin, cos, ... differ in a last bit, the dynamics
+carry that on, so this one grows with the simulated time and is not held to ``--tol``.
+What this does not test: a Windows Python host (ctypes on Windows, pythonfmu's Windows
+binary); the harness is a C program.
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "fmu_src"))
+
+from truck_crane import native, native_build                      # noqa: E402
+from truck_crane.model import N_GEN as NGEN                        # noqa: E402
+from truck_crane.scenarios import ALL                              # noqa: E402
+from truck_crane.signals import INPUT_INDEX, OUTPUTS               # noqa: E402
+from truck_crane.simulator import CraneSimulator                   # noqa: E402
+
+NQ, NX, NU, NOUT = native._NQ, native._NX, native._NU, native._NOUT     # crane_step.h
+
+
+def wine() -> str | None:
+    for exe in ("wine64", "wine", "/usr/lib/wine/wine64"):
+        if shutil.which(exe):
+            return shutil.which(exe)
+    return None
+
+
+def schedule(scenario, sim, duration: float) -> tuple[float, np.ndarray]:
+    """Inputs of each communication step, as run_scenario applies them."""
+    h = scenario.output_interval
+    n = int(round(duration / h))
+    u = sim.inputs.copy()
+    rows = np.empty((n, NU))
+    for k in range(n):
+        for name, prof in scenario.commands.items():
+            u[INPUT_INDEX[name]] = prof(k * h) if callable(prof) else float(prof)
+        rows[k] = u
+    return h, rows
+
+
+def linux_reference(st: native.NativeStepper, x0, h, sub, U):
+    """The harness's sequence of calls on the Linux library, and the state and latch
+    each step started from."""
+    lib = native.load_native()
+    xdot = st.rhs(x0, U[0])
+    _, d = st.evaluate(x0, U[0], diagnostics=True)
+    diag = np.concatenate([d["M"].ravel(), d["Q"], d["h"], d["drive"], d["r"].ravel(), d["vel"].ravel(),
+                           d["support"], [d["V"], d["T"], d["rope"], d["lc"], d["dlc"]]])
+    r, J, gam = lib.generators(x0[:NQ], x0[NQ:2 * NQ], st._p)
+    V, dV = lib.potential(x0[:NQ], st._p)
+    parts = [xdot, diag, np.concatenate([r.ravel(), J.ravel(), gam.ravel()]), np.concatenate([[V], dV])]
+    st.x[:] = x0
+    st.out[:] = 0.0
+    tipped = False
+    steps = np.empty((len(U), 1 + NX + NOUT))
+    starts, latches = np.empty((len(U), NX)), np.zeros(len(U), dtype="<i4")
+    for k, u in enumerate(U):
+        starts[k], latches[k] = st.x, tipped
+        st.u[:] = u
+        rc = st.advance(h, sub, tipped)
+        if rc >= 0:
+            tipped = bool(rc & native.ADVANCE_TIPPED)
+        steps[k] = np.concatenate([[rc], st.x, st.out])
+    return parts + [steps.ravel()], starts, latches
+
+
+def harness_input(st: native.NativeStepper, x0, h, sub, U, starts, latches, free_run: bool) -> bytes:
+    c = st._c
+    raw = ctypes.string_at(ctypes.addressof(c), ctypes.sizeof(c))
+    return b"".join([struct.pack("<i", len(raw)), raw, struct.pack("<i", st._p.size), st._p.tobytes(),
+                     st._W.tobytes(), st._M_ch.tobytes(), np.asarray(x0, float).tobytes(),
+                     struct.pack("<ddii", h, sub, len(U), int(free_run)), np.ascontiguousarray(U).tobytes(),
+                     np.ascontiguousarray(starts).tobytes(), latches.tobytes()])
+
+
+#: names of the quantities() in order
+NAMES = (["x' (qd)", "x' (qdd)"] + [f"x'[{i}]" for i in range(2 * NQ, NX)]
+         + ["M", "Q", "h", "drive", "r", "vel", "support", "V", "T", "rope", "lc", "dlc"]
+         + ["generators r", "generators J", "generators gamma", "potential V", "potential dV"]
+         + ["advance result"] + [f"x[{i}]" for i in range(NX)] + [o.name for o in OUTPUTS])
+
+
+def quantities(parts: list[np.ndarray], n_steps: int) -> list[np.ndarray]:
+    """The compared numbers grouped by quantity: each array of the evaluation at x0
+    (x' split into qd, qdd and the four extra states), and each column of the steps
+    (result code, x[i], output i) over time."""
+    xdot, diag, gen, pot, steps = parts
+    cut = lambda a, sizes: np.split(a, np.cumsum(sizes)[:-1])          # noqa: E731
+    groups = cut(xdot, [NQ, NQ] + [1] * (NX - 2 * NQ))
+    groups += cut(diag, [NQ * NQ, NQ, NQ, NQ, 3 * NGEN, 3 * NGEN, 4, 1, 1, 1, 1, 1])
+    groups += cut(gen, [3 * NGEN, 3 * NGEN * NQ, 3 * NGEN]) + cut(pot, [1, NQ])
+    return groups + list(steps.reshape(n_steps, -1).T)
+
+
+def compare(ref: list[np.ndarray], got: np.ndarray, n_steps: int) -> tuple[int, int, float, str]:
+    """(numbers, bit-identical, largest |difference| / largest |value| of its quantity,
+    that quantity's name)."""
+    sizes = [a.size for a in ref]
+    if got.size != sum(sizes):
+        raise SystemExit(f"the harness wrote {got.size} numbers, expected {sum(sizes)}")
+    n = same = 0
+    worst, where = 0.0, "-"
+    pairs = zip(NAMES, quantities(ref, n_steps), quantities(np.split(got, np.cumsum(sizes)[:-1]), n_steps))
+    for name, a, b in pairs:
+        n += a.size
+        same += int(np.count_nonzero((a == b) | (np.isnan(a) & np.isnan(b))))
+        if not np.array_equal(np.isnan(a), np.isnan(b)):
+            return n, same, np.inf, name
+        a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+        scale = np.max(np.abs(a), initial=0.0)
+        d = float(np.max(np.abs(a - b), initial=0.0)) / scale if scale > 0 else (np.inf if np.any(b) else 0.0)
+        if d > worst:
+            worst, where = d, name
+    return n, same, worst, where
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds per scenario (default 10)")
+    ap.add_argument("--tol", type=float, default=1e-12, help="largest relative difference allowed")
+    args = ap.parse_args(argv)
+    mingw, wine_exe = shutil.which(native_build.MINGW_CC), wine()
+    if not mingw or not wine_exe:
+        print(f"cannot check: {native_build.MINGW_CC} {'found' if mingw else 'missing'}, "
+              f"wine {'found' if wine_exe else 'missing'}")
+        return 2
+    linux_lib = native_build.library_path() or native_build.build_native()
+    dll = native_build.build_native_win64()
+    gcc_version = subprocess.run([mingw, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    wine_version = subprocess.run([wine_exe, "--version"], capture_output=True, text=True).stdout.strip()
+    print(f"# Linux library: {linux_lib.name}\n# win64 library: {dll.name} ({gcc_version})\n# run under {wine_version}")
+    failed = False
+    with tempfile.TemporaryDirectory(prefix="crane_win64_") as tmp:
+        tmp = Path(tmp)
+        exe = tmp / "win64_harness.exe"
+        src_dir = native_build.HEADERS[0].parent
+        subprocess.run([mingw, "-O2", "-std=c99", "-I", str(src_dir), str(ROOT / "bench" / "win64_harness.c"),
+                        "-o", str(exe)], check=True)
+        env = {**os.environ, "WINEDEBUG": "-all", "WINEPREFIX": os.environ.get("WINEPREFIX", str(tmp / "prefix"))}
+        print(f"{'':27s} {'each step from the same state':^53s} {'free run':>10s}")
+        print(f"{'scenario':20s} {'steps':>6s} {'numbers':>8s} {'identical':>9s} {'max diff':>10s} "
+              f"{'in':>24s} {'max diff':>10s}")
+        for name, make in ALL.items():
+            scenario = make()
+            sim = CraneSimulator(scenario.parameters, backend="native")
+            sim.initialize(0.0)
+            h, U = schedule(scenario, sim, min(args.duration, scenario.duration))
+            st = native.NativeStepper(sim.model)
+            x0 = sim.x.copy()
+            ref, starts, latches = linux_reference(st, x0, h, sim.sub_step, U)
+            results = []
+            for free_run in (False, True):
+                (tmp / "in.bin").write_bytes(harness_input(st, x0, h, sim.sub_step, U, starts, latches, free_run))
+                res = subprocess.run([wine_exe, str(exe), str(dll), str(tmp / "in.bin"), str(tmp / "out.bin")],
+                                     capture_output=True, text=True, env=env, timeout=600)
+                if res.returncode != 0:
+                    raise SystemExit(f"{name}: harness failed ({res.returncode}): {res.stderr.strip()[-400:]}")
+                results.append(compare(ref, np.fromfile(tmp / "out.bin", dtype="<f8"), len(U)))
+            (n, same, worst, where), (_, _, drift, _) = results
+            failed |= not worst <= args.tol
+            print(f"{name:20s} {len(U):6d} {n:8d} {same:9d} {worst:10.2g} {where:>24s} {drift:10.2g}")
+    print("FAILED: differences above" if failed else f"OK: every number within {args.tol:g}",
+          f"--tol {args.tol:g}" if failed else "")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
