@@ -116,9 +116,17 @@ def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndar
 
     # judged by the force residual (relative to the weight), not by a solver's status:
     # with stiffnesses of 1e13 the round-off floor of the coordinates is reached first
-    y, why = newton(residual, jacobian, x[unknown])
+    y, why = newton(residual, x[unknown])
     if y is None:
-        y, why = _scipy_root(residual, jacobian, x[unknown], why)
+        y = _scipy_root(residual, jacobian, x[unknown], why)
+    elif _side_lifted(y[:4]):
+        # Near the tipping load a second equilibrium exists, balanced on the two supports
+        # of one side (unstable); from the even start Newton's full first step can land
+        # in its basin. The standing one, if there is one, is the crane's: ask scipy's
+        # bounded steps (what this solver found before Newton).
+        other = _scipy_root(residual, jacobian, x[unknown], "a side lifted", required=False)
+        if other is not None and not _side_lifted(other[:4]):
+            y = other
     x[unknown] = y
     set_rope(x)
     if case == 1:
@@ -130,21 +138,30 @@ def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndar
     return x, u
 
 
-def newton(residual, jacobian, y0, max_iter: int = 40, max_halvings: int = 30):
+def newton(residual, y0, h: float = 1e-7, max_iter: int = 40, max_halvings: int = 20):
     """Root of ``residual`` by Newton steps with backtracking (Armijo) on |r|^2.
+
+    The Jacobian by forward differences with the absolute step ``h`` (the unknowns are
+    all small: mm, mrad), from the residual at hand: one evaluation per unknown.
 
     Goes on below :data:`RESIDUAL_TOL` while |r| still falls quadratically (by 1e3 and
     more per step): stops at the round-off floor. Returns ``(y, None)``, or
     ``(None, reason)`` if the tolerance was not reached (singular Jacobian, no
-    descent, iterations)."""
+    descent, |r| stalling: as where no equilibrium exists, or iterations)."""
     y = np.array(y0, dtype=float)
     r = residual(y)
     f = float(r @ r)
+    stalled = 0
     for _ in range(max_iter):
         if f == 0.0:
             return y, None
+        J = np.empty((r.size, y.size))
+        for i in range(y.size):
+            e = y.copy()
+            e[i] += h
+            J[:, i] = (residual(e) - r) / h
         try:
-            dy = np.linalg.solve(jacobian(y), -r)
+            dy = np.linalg.solve(J, -r)
         except np.linalg.LinAlgError:
             return (y, None) if _small(r) else (None, "singular Jacobian")
         t = 1.0
@@ -158,22 +175,36 @@ def newton(residual, jacobian, y0, max_iter: int = 40, max_halvings: int = 30):
         else:                                       # no descent: the floor, or no root
             return (y, None) if _small(r) else (None, f"no descent at |r| = {np.sqrt(f):.3g}")
         y, r, f_old, f = y_new, r_new, f, f_new
-        if _small(r) and f > 1e-6 * f_old:          # no longer quadratic: round-off floor
-            return y, None
+        if _small(r):
+            if f > 1e-6 * f_old:                    # no longer quadratic: round-off floor
+                return y, None
+        else:
+            stalled = stalled + 1 if f > 0.96 * f_old else 0     # |r| down by < 2 %
+            if stalled == 2:
+                return None, f"stalled at |r| = {np.sqrt(f):.3g}"
     return (y, None) if _small(r) else (None, f"{max_iter} iterations, |r| = {np.sqrt(f):.3g}")
+
+
+def _side_lifted(support) -> bool:
+    """Two supports of one side (front, rear, left, right) off the ground."""
+    off = np.asarray(support) <= 0.0
+    return any(off[a] and off[b] for a, b in ((0, 1), (2, 3), (0, 2), (1, 3)))
 
 
 def _small(r) -> bool:
     return bool(np.all(np.abs(r) <= RESIDUAL_TOL))
 
 
-def _scipy_root(residual, jacobian, y0, why: str):
-    """The fallback: scipy's hybrid Powell method from the same start (logged)."""
+def _scipy_root(residual, jacobian, y0, why: str, required: bool = True):
+    """The fallback: scipy's hybrid Powell method from the same start (logged). Its
+    root; if it finds none, EquilibriumError (``required``) or None."""
     from scipy.optimize import root
     sol = root(residual, y0, jac=jacobian, method="hybr", options={"xtol": 1e-14})
     if not _small(residual(sol.x)):
-        log.info("static equilibrium: Newton failed (%s), scipy.optimize.root too (%s)", why, sol.message)
+        log.info("static equilibrium: Newton: %s; scipy.optimize.root: %s", why, sol.message)
+        if not required:
+            return None
         raise EquilibriumError(f"no static equilibrium found ({why}; {sol.message}); "
                                "the crane may tip over with this load and configuration")
-    log.warning("static equilibrium: Newton failed (%s); solved by the scipy.optimize.root fallback", why)
-    return sol.x, None
+    log.info("static equilibrium: Newton: %s; solved by the scipy.optimize.root fallback", why)
+    return sol.x
