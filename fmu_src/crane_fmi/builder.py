@@ -44,9 +44,22 @@ def load_slave_class(slave_script: PathLike) -> type:
     return classes[0]
 
 
-def _ignore_caches(directory, names):
-    # caches and hidden files (e.g. a compiler's temporary output being written)
-    return [n for n in names if n == "__pycache__" or n.endswith(".pyc") or n.startswith(".")]
+#: Parts of the project packages that only build FMUs, kernels or docs (and import
+#: build-time dependencies: sympy, lxml, pythonfmu's builder): never run inside an FMU,
+#: so not bundled. Fewer files also make each host's extract and clean-up of the FMU
+#: quicker (every simulate_fmu call unzips it and deletes it again).
+BUILD_ONLY = ("truck_crane/derivation", "crane_fmi/builder.py", "crane_fmi/model_description.py",
+              "crane_fmi/ecos_command.py", "crane_fmi/slaves", "crane_fmi/tables/truck_crane_docs.py")
+
+
+def _ignore_for(package: Path):
+    """copytree's ignore for ``package``: caches, hidden files (e.g. a compiler's
+    temporary output being written) and :data:`BUILD_ONLY`."""
+    def ignore(directory, names):
+        rel = Path(directory).relative_to(package.parent).as_posix()
+        return [n for n in names if n == "__pycache__" or n.endswith(".pyc") or n.startswith(".")
+                or f"{rel}/{n}" in BUILD_ONLY]
+    return ignore
 
 
 def _bytecode(entries: dict) -> dict:
@@ -130,7 +143,7 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
             target = staging / package.name
             if package.is_dir():
                 import shutil
-                shutil.copytree(package, target, ignore=_ignore_caches)
+                shutil.copytree(package, target, ignore=_ignore_for(package))
             else:
                 target.write_bytes(package.read_bytes())
             staged.append(target)

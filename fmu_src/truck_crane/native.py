@@ -62,7 +62,6 @@ from __future__ import annotations
 import ctypes
 import logging
 import math
-import re
 import threading
 import types
 
@@ -79,42 +78,6 @@ KERNEL_NAMES = ("generators", "potential", "dissipation", "cylinder", "chassis",
 
 _lock = threading.Lock()
 _cache: dict[str, types.SimpleNamespace] = {}
-
-
-# ---- kernel metadata from the generated source --------------------------------------
-_SIG = re.compile(r"^void crane_(\w+)\(([^)]*)\)\s*$", re.M)
-
-
-def _kernel_layout(src: str) -> tuple[list[str], dict[str, list[tuple[str, int]]]]:
-    """P_NAMES and, per kernel, its outputs with their flat sizes, read from the C.
-
-    The emitter writes ``memset(out, 0, size ...)`` when an output has zero entries
-    and otherwise assigns every index, so the size is the memset size or the largest
-    index + 1.
-    """
-    layout = {}
-    p_names = None
-    bodies = _SIG.split(src)[1:]
-    for name, args, body in zip(bodies[0::3], bodies[1::3], bodies[2::3]):
-        body = body.split("\n}\n", 1)[0]
-        outs = [a.split("*")[1].strip() for a in args.split(",") if not a.strip().startswith("const")]
-        sizes = []
-        for o in outs:
-            m = re.search(rf"memset\({o}, 0, (\d+) \* sizeof\(double\)\)", body)
-            if m:
-                sizes.append((o, int(m.group(1))))
-            else:
-                idx = [int(k) for k in re.findall(rf"^\s+{o}\[(\d+)\] = ", body, re.M)]
-                sizes.append((o, max(idx) + 1))
-        layout[name] = sizes
-        if p_names is None or name == "generators":
-            found = re.findall(r"const double (\w+) = p\[(\d+)\];", body)
-            if found:
-                p_names = [n for n, i in sorted(found, key=lambda t: int(t[1]))]
-    missing = set(KERNEL_NAMES) - set(layout)
-    if missing:
-        raise OSError(f"generated C source lacks kernels {sorted(missing)}")
-    return p_names, layout
 
 
 def _ptr(a: np.ndarray) -> int:
@@ -149,8 +112,10 @@ def load_native() -> types.SimpleNamespace:
         if key in _cache:
             return _cache[key]
         lib = native_build.load_library()
-        src = native_build.SOURCES[0].read_text()
-        p_names, layout = _kernel_layout(src)
+        p_names, layout = native_build.kernel_layout()
+        missing = set(KERNEL_NAMES) - set(layout)
+        if missing:
+            raise OSError(f"generated C source lacks kernels {sorted(missing)}")
         n_p = len(p_names)
         ns = types.SimpleNamespace(name="native", P_NAMES=p_names, library=lib, layout=layout)
         n_gen = layout["generators"][0][1] // 3

@@ -14,6 +14,9 @@ library and compiler :func:`load_native` raises ``OSError`` and
 Numerics: ``-O3`` without ``-ffast-math`` (IEEE semantics, no reassociation, no FMA
 contraction: ``-ffp-contract=off``), so the kernels agree with Python to rounding.
 
+The generated kernels' argument sizes (:func:`kernel_layout`, parsed from the C) are
+written beside the library as ``layout-<hash>.json`` when it is built.
+
 Windows hosts: :func:`build_native_win64` cross-compiles the same sources with
 mingw-w64 (``x86_64-w64-mingw32-gcc``) into ``libcrane_eom-win_amd64-<hash>.dll``
 beside the host's library, the name the loader looks for on 64-bit Windows
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import json
 import logging
 import os
 import re
@@ -36,7 +40,7 @@ from pathlib import Path
 log = logging.getLogger(__name__)
 
 __all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64", "library_path",
-           "library_name", "source_hash", "load_library"]
+           "library_name", "source_hash", "load_library", "kernel_layout", "parse_kernel_layout"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c",
@@ -125,6 +129,7 @@ def build_native(dest: str | os.PathLike | None = None, force: bool = False) -> 
         if not force:
             existing = library_path()
             if existing is not None:
+                _write_layout(existing.parent)
                 return existing
     cc = _compiler()
     if cc is None:
@@ -158,6 +163,7 @@ def _build_into(dirs, name: str, cc: str, tag: str, extra: tuple, force: bool) -
     for d in dirs:
         target = d / name
         if target.is_file() and not force:
+            _write_layout(d)
             return target
         try:
             d.mkdir(parents=True, exist_ok=True)
@@ -175,6 +181,7 @@ def _build_into(dirs, name: str, cc: str, tag: str, extra: tuple, force: bool) -
                 os.unlink(tmp)
         log.info("built native crane kernel %s", target)
         _remove_stale(d, name, tag)
+        _write_layout(d)
         return target
     raise OSError(f"no writable directory for the native crane kernel ({last_error})")
 
@@ -182,6 +189,69 @@ def _build_into(dirs, name: str, cc: str, tag: str, extra: tuple, force: bool) -
 def _flags(tag: str) -> tuple:
     # -fPIC means nothing for a Windows DLL (mingw warns about it)
     return tuple(f for f in CFLAGS if f != "-fPIC") if tag.startswith("win") else CFLAGS
+
+
+# ---- kernel metadata from the generated source --------------------------------------
+_SIG = re.compile(r"^void crane_(\w+)\(([^)]*)\)\s*$", re.M)
+
+
+def parse_kernel_layout(src: str) -> tuple[list[str], dict[str, list[tuple[str, int]]]]:
+    """P_NAMES and, per kernel, its outputs with their flat sizes, read from the C.
+
+    The emitter writes ``memset(out, 0, size ...)`` when an output has zero entries
+    and otherwise assigns every index, so the size is the memset size or the largest
+    index + 1.
+    """
+    layout = {}
+    p_names = None
+    bodies = _SIG.split(src)[1:]
+    for name, args, body in zip(bodies[0::3], bodies[1::3], bodies[2::3]):
+        body = body.split("\n}\n", 1)[0]
+        outs = [a.split("*")[1].strip() for a in args.split(",") if not a.strip().startswith("const")]
+        sizes = []
+        for o in outs:
+            m = re.search(rf"memset\({o}, 0, (\d+) \* sizeof\(double\)\)", body)
+            if m:
+                sizes.append((o, int(m.group(1))))
+            else:
+                idx = [int(k) for k in re.findall(rf"^\s+{o}\[(\d+)\] = ", body, re.M)]
+                sizes.append((o, max(idx) + 1))
+        layout[name] = sizes
+        if p_names is None or name == "generators":
+            found = re.findall(r"const double (\w+) = p\[(\d+)\];", body)
+            if found:
+                p_names = [n for n, i in sorted(found, key=lambda t: int(t[1]))]
+    return p_names, layout
+
+
+def _layout_file(directory: Path) -> Path:
+    return directory / f"layout-{source_hash()}.json"
+
+
+def kernel_layout() -> tuple[list[str], dict[str, list[tuple[str, int]]]]:
+    """:func:`parse_kernel_layout` of the generated C, read from ``layout-<hash>.json``
+    beside the library where the build wrote it (parsing the 130 kB source with some
+    20 regular expressions costs a fresh process about 5 ms at start-up)."""
+    for d in _cache_dirs():
+        try:
+            p_names, layout = json.loads(_layout_file(d).read_text())
+            return p_names, {k: [tuple(e) for e in v] for k, v in layout.items()}
+        except (OSError, ValueError, TypeError):
+            continue
+    return parse_kernel_layout(SOURCES[0].read_text())
+
+
+def _write_layout(directory: Path) -> None:
+    target = _layout_file(directory)
+    if target.is_file():
+        return
+    fd, tmp = tempfile.mkstemp(prefix=".layout-", suffix=".json", dir=directory)
+    with os.fdopen(fd, "w") as f:
+        json.dump(parse_kernel_layout(SOURCES[0].read_text()), f)
+    os.replace(tmp, target)
+    for old in directory.glob("layout-*.json"):
+        if old != target:
+            old.unlink(missing_ok=True)
 
 
 def _run(cmd: list[str]) -> None:
