@@ -3,6 +3,7 @@
 Usage::
 
     python bench/bench_fmu.py [--duration 20] [--repeat 3] [--fmu dist/TruckCrane.fmu] [--no-python]
+                              [--no-peer]
 
 Builds TruckCrane.fmu (unless --fmu is given) and NullCrane.fmu (the same interface and
 FMI adapter with no physics, bench/null_crane_slave.py) into a temporary folder. Then,
@@ -14,14 +15,18 @@ input table of all 14 inputs, fmpy's default recording of every output, for 10 m
 
 * TruckCrane, native kernel (as shipped),
 * TruckCrane, pure-Python kernels (``TRUCK_CRANE_BACKEND=python``),
-* NullCrane: the floor that fmpy, pythonfmu and the adapter cost without physics.
+* NullCrane: the floor that fmpy, pythonfmu and the adapter cost without physics,
+* the peer: DNV's MobileCrane FMU (PyPI package crane-fmu, built here with its own
+  component-model builder when that package is installed; otherwise the bench says
+  so), on its own default inputs with all its outputs recorded.
 
 RTF = simulated time / wall time (> 1 is faster than real time), with and without the
 start-up (extract, instantiate, initialize: static equilibrium included). The start-up
-column is timed on its own in a fresh process that imported only fmpy, so it includes
-the FMU's first imports (scipy); in the runs the host has imported them already. Each figure is the best of ``--repeat`` fresh runs (the Python kernel:
-one run), as the machine's other load only ever slows a run down. No assertions: the
-figures depend on the machine.
+column is timed on its own in a fresh process that imported only fmpy (and so numpy):
+extract, instantiate (the FMU's first imports) and initialize; a further run under
+``python -X importtime`` breaks the FMU's imports down by package. Each figure is the
+best of ``--repeat`` fresh runs (the Python kernel: one run), as the machine's other
+load only ever slows a run down. No assertions: the figures depend on the machine.
 """
 from __future__ import annotations
 
@@ -41,7 +46,8 @@ import json, sys, time, os
 from fmpy import simulate_fmu, read_model_description, extract
 from fmpy.fmi2 import FMU2Slave
 fmu, t_end, h, what = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-if what != "startup":       # start-up is timed in a process that imported only fmpy
+signal = start = None
+if what == "run":           # start-up is timed in a process that imported only fmpy
     import dataclasses
     from crane_cosim.fmu_run import input_table, start_values
     from truck_crane.scenarios import table1_case
@@ -49,16 +55,24 @@ if what != "startup":       # start-up is timed in a process that imported only 
     signal = input_table(scenario)
     start = start_values(scenario.parameters)
 if what == "startup":
+    mark = lambda phase: print("#phase", phase, file=sys.stderr, flush=True)   # for -X importtime
     t0 = time.perf_counter()
     md = read_model_description(fmu)
     d = extract(fmu)
     s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName="a")
+    t1 = time.perf_counter()
+    mark("instantiate")
     s.instantiate()
+    t2 = time.perf_counter()
+    mark("initialize")
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
-    print(json.dumps({"startup": time.perf_counter() - t0}))
+    t3 = time.perf_counter()
+    mark("end")
+    print(json.dumps({"startup": t3 - t0, "extract": t1 - t0, "instantiate": t2 - t1,
+                      "initialize": t3 - t2}))
 else:
     steps = [0]
     def count(t, recorder):
@@ -69,10 +83,11 @@ else:
     first = [None]
     t0 = time.perf_counter()
     res = simulate_fmu(fmu, stop_time=t_end, step_size=h, output_interval=h, input=signal,
-                       start_values=start, step_finished=count)
+                       start_values=start or {}, step_finished=count)
     t1 = time.perf_counter()
     print(json.dumps({"wall": t1 - t0, "stepping": t1 - first[0], "steps": steps[0],
-                      "columns": len(res.dtype.names) - 1, "rows": len(res)}))
+                      "columns": len(res.dtype.names) - 1, "rows": len(res),
+                      "t_last": float(res["time"][-1])}))
 sys.stdout.flush()
 os._exit(0)          # skip interpreter teardown with the pythonfmu binary loaded
 """
@@ -93,6 +108,49 @@ def build(dest: Path) -> tuple[Path, Path]:
     return dest / "TruckCrane.fmu", dest / "NullCrane.fmu"
 
 
+_PEER_BUILD = r"""
+import pathlib, sys
+import crane_fmu
+from component_model.model import Model
+package = pathlib.Path(crane_fmu.__file__).parent
+print(Model.build(script=package / "mobile_crane.py", project_files=[package], dest=sys.argv[1]))
+"""
+
+
+def build_peer(dest: Path) -> tuple[Path | None, str]:
+    """DNV's MobileCrane.fmu built from the installed crane-fmu package, or None and why."""
+    import importlib.metadata
+    try:
+        version = importlib.metadata.version("crane-fmu")
+    except importlib.metadata.PackageNotFoundError:
+        return None, "crane-fmu is not installed (pip install crane-fmu==0.2.0 to compare)"
+    res = subprocess.run([sys.executable, "-c", _PEER_BUILD, str(dest)], capture_output=True, text=True)
+    fmu = dest / "MobileCrane.fmu"
+    if res.returncode != 0 or not fmu.is_file():
+        return None, f"crane-fmu {version} is installed, but building MobileCrane.fmu failed: {res.stderr[-600:]}"
+    return fmu, f"MobileCrane.fmu built from crane-fmu {version} (DNV; rigid booms, a taut wire)"
+
+
+def import_breakdown(fmu: Path, env: dict | None = None) -> dict[str, dict[str, float]]:
+    """Self time of the imports [s] by top-level package, per start-up phase, from one
+    fresh start-up under ``python -X importtime``."""
+    out = subprocess.run([sys.executable, "-X", "importtime", "-c", _CHILD, str(fmu), "0", "0", "startup"],
+                         capture_output=True, text=True, env=child_env(env))
+    if out.returncode != 0:
+        raise RuntimeError(out.stderr.strip()[-800:])
+    phases: dict[str, dict[str, float]] = {}
+    phase = "extract"
+    for line in out.stderr.splitlines():
+        if line.startswith("#phase "):
+            phase = line.split()[1]
+        elif line.startswith("import time:") and "|" in line and not line.rstrip().endswith("package"):
+            self_us, _, name = line[len("import time:"):].split("|")
+            top = name.strip().split(".")[0]
+            group = phases.setdefault(phase, {})
+            group[top] = group.get(top, 0.0) + int(self_us) * 1e-6
+    return phases
+
+
 def bundled_library(fmu: Path) -> str:
     import zipfile
     with zipfile.ZipFile(fmu) as zf:
@@ -100,10 +158,17 @@ def bundled_library(fmu: Path) -> str:
     return ", ".join(Path(n).name for n in libs) or "none (Python kernels)"
 
 
+def child_env(env: dict | None) -> dict:
+    """The children's environment: one BLAS thread, and this tree's packages for the
+    scenario's input table (the same sources the FMUs were built from: NullCrane takes
+    the host's project modules when they are imported already)."""
+    path = os.pathsep.join([str(ROOT / "fmu_src")] + [p for p in [os.environ.get("PYTHONPATH")] if p])
+    return {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": path, **(env or {})}
+
+
 def child(fmu: Path, duration: float, h: float, what: str, env: dict | None = None) -> dict:
     out = subprocess.run([sys.executable, "-c", _CHILD, str(fmu), str(duration), str(h), what],
-                         capture_output=True, text=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1",
-                                                              **(env or {})})
+                         capture_output=True, text=True, env=child_env(env))
     lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
     if out.returncode != 0 or not lines:
         raise RuntimeError(out.stderr.strip()[-800:])
@@ -120,42 +185,81 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
+def best_run(fmu: Path, duration: float, h: float, what: str, env: dict, repeat: int) -> dict:
+    rs = [child(fmu, duration, h, what, env) for _ in range(repeat)]
+    for r in rs:
+        if abs(r["t_last"] - duration) > 1e-6 * max(duration, 1.0):
+            raise RuntimeError(f"the run stopped at t = {r['t_last']} s, not {duration} s")
+    return {"wall": min(x["wall"] for x in rs), "stepping": min(x["stepping"] for x in rs),
+            "steps": rs[0]["steps"], "columns": rs[0]["columns"]}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
     ap.add_argument("--fmu", help="an already built TruckCrane.fmu (NullCrane is built anyway)")
     ap.add_argument("--no-python", action="store_true", help="skip the pure-Python kernel runs")
+    ap.add_argument("--no-peer", action="store_true", help="skip DNV's MobileCrane FMU")
     ap.add_argument("--repeat", type=int, default=3, help="fresh runs per figure, best kept (default 3)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         crane, null = build(Path(tmp))
         if args.fmu:
             crane = Path(args.fmu)
+        peer, peer_note = (None, "skipped (--no-peer)") if args.no_peer else build_peer(Path(tmp))
         print(f"# machine: {machine()}")
-        print(f"# {crane.name}: bundled native library: {bundled_library(crane)}")
+        print(f"# {crane.name}: bundled native libraries: {bundled_library(crane)}")
         print(f"# scenario: Table 1 case 1 lift, {args.duration:g} s, fmpy.simulate_fmu, "
               "input table, all outputs recorded")
-        runs = [("TruckCrane native", crane, {}), ("NullCrane (no physics)", null, {})]
+        print(f"# peer: {peer_note}")
+        runs = [("TruckCrane native", crane, {}, "run"), ("NullCrane (no physics)", null, {}, "run")]
         if not args.no_python:
-            runs.insert(1, ("TruckCrane python", crane, {"TRUCK_CRANE_BACKEND": "python"}))
+            runs.insert(1, ("TruckCrane python", crane, {"TRUCK_CRANE_BACKEND": "python"}, "run"))
+        if peer is not None:
+            runs.append(("MobileCrane (DNV peer)", peer, {}, "peer"))
         print(f"{'FMU':24s} {'h [s]':>6s} {'RTF':>7s} {'RTF excl.':>9s} {'us/step':>8s} "
               f"{'wall [s]':>8s} {'start-up':>8s} {'outputs':>7s}")
         print(f"{'':24s} {'':6s} {'':7s} {'start-up':>9s} {'':8s} {'':8s} {'[s]':>8s}")
-        for label, fmu, env in runs:
+        rtf, step_us, startups = {}, {}, {}
+        for label, fmu, env, what in runs:
             repeat = 1 if "python" in label else max(args.repeat, 1)
-            startup = min(child(fmu, args.duration, 0.01, "startup", env)["startup"] for _ in range(repeat))
+            starts = [child(fmu, args.duration, 0.01, "startup", env) for _ in range(repeat)]
+            startups[label] = {k: min(x[k] for x in starts) for k in starts[0]}
             for h in (0.01, 0.001):
                 try:
-                    rs = [child(fmu, args.duration, h, "run", env) for _ in range(repeat)]
+                    r = best_run(fmu, args.duration, h, what, env, repeat)
                 except RuntimeError as exc:
                     print(f"{label:24s} {h:6.3f}  failed: {exc}")
                     continue
-                r = {"wall": min(x["wall"] for x in rs), "stepping": min(x["stepping"] for x in rs),
-                     "steps": rs[0]["steps"], "columns": rs[0]["columns"]}
                 per_step = r["stepping"] / max(r["steps"] - 1, 1)
-                print(f"{label:24s} {h:6.3f} {args.duration / r['wall']:7.1f} "
+                rtf[label, h] = args.duration / r["wall"]
+                step_us[label, h] = per_step * 1e6
+                print(f"{label:24s} {h:6.3f} {rtf[label, h]:7.1f} "
                       f"{h / per_step:9.1f} {per_step * 1e6:8.1f} {r['wall']:8.2f} "
-                      f"{startup:8.3f} {r['columns']:7d}")
+                      f"{startups[label]['startup']:8.3f} {r['columns']:7d}")
+        for h in (0.01, 0.001):
+            ours, floor = step_us.get(("TruckCrane native", h)), step_us.get(("NullCrane (no physics)", h))
+            line = f"# h = {h:g} s:"
+            if ours and floor:
+                line += f" stepping {ours:.1f} us/step = {ours / floor:.2f}x the NullCrane floor's {floor:.1f}"
+            ours, peer_rtf = rtf.get(("TruckCrane native", h)), rtf.get(("MobileCrane (DNV peer)", h))
+            if ours and peer_rtf:
+                line += f"; whole-call RTF {ours:.1f} = {ours / peer_rtf:.1f}x the DNV peer's {peer_rtf:.1f}"
+            print(line)
+        print("start-up in a fresh process that imported only fmpy (and so numpy) [s], best of "
+              f"{max(args.repeat, 1)}:")
+        print(f"  {'FMU':24s} {'extract':>8s} {'instantiate':>12s} {'initialize':>11s} {'inst.+init.':>12s} {'total':>7s}")
+        for label, st in startups.items():
+            print(f"  {label:24s} {st['extract']:8.3f} {st['instantiate']:12.3f} {st['initialize']:11.3f} "
+                  f"{st['instantiate'] + st['initialize']:12.3f} {st['startup']:7.3f}")
+        for label, fmu, env, _ in runs[:1] + runs[-1:] if peer is not None else runs[:1]:
+            phases = import_breakdown(fmu, env)
+            print(f"imports of {label} by package (python -X importtime, self time summed, one run) [ms]:")
+            for phase in ("instantiate", "initialize"):
+                groups = sorted(phases.get(phase, {}).items(), key=lambda kv: -kv[1])
+                total = sum(v for _, v in groups)
+                shown = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in groups[:8] if v >= 2e-4)
+                print(f"  {phase:12s} {total * 1e3:6.1f}: {shown or 'none'}")
 
 
 if __name__ == "__main__":
