@@ -127,6 +127,8 @@ class CraneModel:
             self.c_sup = self.k_sup**2 * (v["ground.damping"] / kg**2 + v["outrigger.damping"] / ko**2)
         self.m_hook_load = v["load.mass"] + v["load.hook_mass"]
         self.weight = total_mass(v) * v["environment.gravity"]
+        self.weight_hook_load = self.m_hook_load * v["environment.gravity"]
+        self.weight_self = self.weight - self.weight_hook_load
         self.hoist_mode = int(v["hoist.mode"])
         self.falls = int(v["hoist.falls"])
         self.drum = np.array([v["hoist.drum_x"], v["hoist.drum_y"], v["hoist.drum_z"]])
@@ -264,7 +266,9 @@ class CraneModel:
         if self.hoist_mode == FORCE:
             fr[13] = F.coulomb(qd[13], v["hoist.friction_force"], F.EPS_LIN)
         if self.tyres:
-            f_roll = v["travel.rolling_resistance"] * self.weight
+            # the weight the tyres carry: a load on the ground only through the rope
+            f_carried = f_rope if self.hoist_mode != KINEMATIC else self.weight_hook_load
+            f_roll = v["travel.rolling_resistance"] * self.carried_weight(bool(on_ground), f_carried)
             fr[16] = F.coulomb(qd[16], f_roll, F.EPS_LIN)
             fr[17] = F.coulomb(qd[17], f_roll, F.EPS_LIN)
         Q -= fr
@@ -322,6 +326,13 @@ class CraneModel:
             M=M, V=V + stored, T=0.5 * float(qd @ M @ qd), support=s_force, rope=f_rope,
             r=r, vel=vel, lc=lc, dlc=dlc, drive=drive, on_ground=bool(on_ground),
             at_stop=at_stop, Q=Q, h=h)
+
+    def carried_weight(self, on_ground: bool, f_rope: float) -> float:
+        """Weight the supports carry [N]: the crane's own, and the hook load's when it
+        hangs; while the load touches the ground, only what the rope holds of it."""
+        if not on_ground:
+            return self.weight_self + self.weight_hook_load
+        return self.weight_self + min(max(f_rope, 0.0), self.weight_hook_load)
 
     def _command(self, i: int, u) -> float:
         if i == 11:

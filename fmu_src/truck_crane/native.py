@@ -201,7 +201,7 @@ def _check_layout(layout) -> None:
 
 # ---- the whole communication step in C ----------------------------------------------
 _NQ, _NX, _NU, _NOUT = 18, 40, 14, 79
-_ABI = 9                    # CRANE_STEP_ABI of native_src/crane_step.h
+_ABI = 10                    # CRANE_STEP_ABI of native_src/crane_step.h
 #: crane_advance result codes (crane_step.h): < 0 failed step, >= 0 success flags
 ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT = -1, -2, -3
 ADVANCE_TIPPED, ADVANCE_OUTPUTS_NAN = 1, 2
@@ -236,6 +236,7 @@ class _CraneModel(ctypes.Structure):
         ("max_lift", ctypes.c_double), ("tip_lift", ctypes.c_double),
         ("q8_unloaded", ctypes.c_double),
         ("pad_area", ctypes.c_double), ("allowable_pressure", ctypes.c_double),
+        ("weight_self", ctypes.c_double), ("weight_hook_load", ctypes.c_double),
         ("hoist_mode", ctypes.c_int), ("falls", ctypes.c_int), ("tyres", ctypes.c_int),
         ("slew_mode", ctypes.c_int), ("luff_mode", ctypes.c_int), ("tele_mode", ctypes.c_int),
         ("travel_mode", ctypes.c_int),
@@ -364,6 +365,7 @@ class NativeStepper:
         c.bearing_stiffness, c.bearing_beta = v["bearing.stiffness"], v["bearing.damping_beta"]
         c.max_lift, c.tip_lift = v["stability.max_lift"], v["stability.tip_lift"]
         c.q8_unloaded = model.q8_unloaded
+        c.weight_self, c.weight_hook_load = model.weight_self, model.weight_hook_load
         c.pad_area = v["support.pad_area_tyre"] if v["support.mode"] == 1 else v["support.pad_area_outrigger"]
         c.allowable_pressure = v["ground.allowable_pressure"]
         c.hoist_mode, c.falls, c.tyres = model.hoist_mode, model.falls, int(bool(model.tyres))

@@ -51,7 +51,8 @@ OUTPUTS: tuple[Signal, ...] = (
     + tuple(Signal(f"S{i}.lifted", "1", f"Support S{i} has lifted off the ground", "Boolean") for i in range(4))
     + (
         Signal("stability.min_support_force", "N", "Smallest of the four support loads"),
-        Signal("stability.margin", "1", "Smallest support load over a quarter of the total weight (1 even, 0 at lift-off)"),
+        Signal("stability.margin", "1", "Smallest support load over a quarter of the weight the supports carry "
+               "(crane and hanging hook load; of a load on the ground only the rope's share): 1 even, 0 at lift-off"),
         Signal("stability.tipped", "1", "Two supports of one side lifted beyond stability.tip_lift (latched)", "Boolean"),
         Signal("rope.force", "N", "Rope force on the hook (sum of all falls)"),
         Signal("rope.slack", "1", "The rope carries no force", "Boolean"),

@@ -204,7 +204,7 @@ class CraneSimulator:
         o[36:40] = s
         o[40:44] = q[:4] <= 0.0
         o[44] = s.min()
-        o[45] = s.min() / (m.weight / 4)
+        o[45] = s.min() / (m.carried_weight(d["on_ground"], d["rope"]) / 4)
         o[46] = float(self.tipped)
         o[47] = d["rope"]
         o[48] = d["rope"] <= 0.0

@@ -18,6 +18,15 @@ static const int SIDES[4][2] = {{0, 1}, {2, 3}, {0, 2}, {1, 3}};
 
 int crane_advance_info_size(void) { return (int)sizeof(crane_advance_info); }
 
+double crane_carried_weight(const crane_model *m, int on_ground, double f_rope)
+{
+    double f;
+    if (!on_ground)
+        return m->weight_self + m->weight_hook_load;
+    f = f_rope > 0.0 ? f_rope : 0.0;
+    return m->weight_self + (f < m->weight_hook_load ? f : m->weight_hook_load);
+}
+
 /* numpy's min of four values: NaN if any is NaN */
 static double min4_nan(const double *s)
 {
@@ -70,7 +79,7 @@ static int outputs_and_rhs(const crane_model *m, const double *x, const double *
     }
     s_min = min4_nan(d.support);
     o[44] = s_min;                                        /* stability.min_support_force */
-    o[45] = s_min / (m->weight / 4.0);                    /* stability.margin */
+    o[45] = s_min / (crane_carried_weight(m, d.on_ground, d.rope) / 4.0);   /* stability.margin */
     o[46] = flag(tipped);                                 /* stability.tipped */
     o[47] = d.rope;                                       /* rope.force */
     o[48] = flag(d.rope <= 0.0);                          /* rope.slack */

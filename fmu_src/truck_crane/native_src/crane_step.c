@@ -307,7 +307,9 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
     if (m->hoist_mode == CRANE_FORCE)
         fr[13] = coulomb(qd[13], m->hoist_friction, m->eps_lin);
     if (m->tyres) {
-        const double f_roll = m->rolling_resistance * m->weight;
+        /* the weight the tyres carry: a load on the ground only through the rope */
+        const double f_carried = m->hoist_mode != CRANE_KINEMATIC ? f_rope : m->weight_hook_load;
+        const double f_roll = m->rolling_resistance * crane_carried_weight(m, on_ground, f_carried);
         fr[16] = coulomb(qd[16], f_roll, m->eps_lin);
         fr[17] = coulomb(qd[17], f_roll, m->eps_lin);
     }

@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 9
+#define CRANE_STEP_ABI 10
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -56,6 +56,7 @@ typedef struct crane_model {
     double max_lift, tip_lift;                /* stability.max_lift, stability.tip_lift */
     double q8_unloaded;        /* CraneModel.q8_unloaded: the paper's zero of q8 */
     double pad_area, allowable_pressure;      /* support.pad_area_* of the mode, ground.allowable_pressure */
+    double weight_self, weight_hook_load;     /* CraneModel.weight_self, weight_hook_load */
     /* modes and indices */
     int hoist_mode, falls, tyres, slew_mode, luff_mode, tele_mode, travel_mode;
     int g_origin, g_tip, g_load, g_boom_mid;
@@ -107,6 +108,9 @@ int crane_step_from(const crane_model *m, const double *x, const double *u, doub
 /* The output vector o[CRANE_NOUT] of CraneSimulator._compute_outputs at state x with
  * inputs u (tipped: the stability.tipped latch). Returns 1 if every output is finite,
  * else 0. */
+/* CraneModel.carried_weight: the weight the supports carry */
+double crane_carried_weight(const crane_model *m, int on_ground, double f_rope);
+
 int crane_outputs(const crane_model *m, const double *x, const double *u, int tipped, double *o);
 
 /* crane_advance results: < 0 a failed step (the state is kept), >= 0 success with flags */
