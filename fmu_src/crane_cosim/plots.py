@@ -161,8 +161,8 @@ def _sway(r, t, name, hoist, warning):
         if note:
             ax.text(0.01, 0.97, "; ".join(note), transform=ax.transAxes, va="top", fontsize=8,
                     bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
-    axs[1].text(0.01, 0.03, "sway at the support loads' frequency: the boom top moves with the crane's "
-                "rocking on its supports; the free pendulum is slower", transform=axs[1].transAxes, fontsize=7.5,
+    axs[1].text(0.01, 0.03, "sway at the support loads' frequency: the boom top moves with the crane's lowest "
+                "structural mode (upper structure tilting on the slewing bearing); the free pendulum is slower", transform=axs[1].transAxes, fontsize=7.5,
                 color="0.3")
     return fig
 
@@ -183,6 +183,10 @@ def _rope(r, t, name, hoist, warning, hook_load):
         ax.annotate(f"peak {f[k]:.2f} kN = {f[k] / w:.3f} x static", (t[k], f[k]), xytext=(10, -14),
                     textcoords="offset points", fontsize=8)
     ax.plot(t[k], f[k], "v", color="tab:red")
+    if "load.on_ground" in r.dtype.names and r["load.on_ground"][0] > 0.5:
+        off = np.flatnonzero(r["load.on_ground"] < 0.5)
+        if len(off):
+            ax.axvline(t[off[0]], color="tab:green", lw=1.0, label=f"load leaves the ground ({t[off[0]]:.2f} s)")
     ax.legend(fontsize=8, loc="lower right")
     return fig
 

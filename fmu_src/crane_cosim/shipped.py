@@ -3,10 +3,12 @@
 In a source checkout (editable install) they are the repository's ``scenarios/``,
 ``ssp/`` and ``dist/``.  An installed package (``pip install .``) carries copies of
 ``scenarios/`` and ``ssp/`` under ``crane_cosim/shipped/`` (setup.py puts them there)
-and builds into ``./dist`` of the current folder.
+and builds into ``./dist`` of the current folder.  The environment variable
+``TRUCK_CRANE_DIST`` names another build folder for both.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 __all__ = ["CHECKOUT", "in_checkout", "scenario_dir", "ssp_source_dir", "default_dist"]
@@ -35,5 +37,8 @@ def ssp_source_dir() -> Path:
 
 
 def default_dist() -> Path:
-    """Where FMUs and SSP packages are built: the checkout's ``dist/``, else ``./dist``."""
+    """Where FMUs and SSP packages are built: ``$TRUCK_CRANE_DIST``, else the checkout's
+    ``dist/``, else ``./dist``."""
+    if os.environ.get("TRUCK_CRANE_DIST"):
+        return Path(os.environ["TRUCK_CRANE_DIST"])
     return CHECKOUT / "dist" if in_checkout() else Path.cwd() / "dist"

@@ -16,17 +16,13 @@ from truck_crane.stability import rated_load, static_state
 from .context import Context, Section, g, md_table
 from .references import EN13001_BETA2, EN13001_HC_DELTA, EN13001_PHI2MIN_HD1
 
-SEARCH_NOTE = (
-    "The search tool (corpora docs and pages; queries \"EN 13001-2 hoisting class HC1 HC2 HC3 HC4 "
-    "characteristic vertical displacement\", \"hoisting class HC determined by characteristic vertical "
-    "displacement delta of the hoist load, beta2 phi2min table\") found only the standard's cover and "
-    "scope pages (iTeh/Scribd preview of SIST EN 13001-2:2014; BSI product page), not the clause that "
-    "assigns the hoisting class. The rule used here is therefore stated, not cited: the hoisting class "
-    "follows from the characteristic vertical displacement delta of the hoist load, i.e. the static "
-    "displacement of the load when its weight is taken up, from the elastic deformation of the crane "
-    "structure and the rope: HC1 for delta >= 0.8 m, HC2 for 0.3 <= delta < 0.8 m, HC3 for "
-    "0.15 <= delta < 0.3 m, HC4 for delta < 0.15 m (the informative annex of EN 13001-2 as the author "
-    "recalls it; to be checked against the standard).")
+HOISTING_CLASS_RULE = (
+    "The hoisting class is taken from the characteristic vertical displacement delta of the hoist load, "
+    "i.e. the static displacement of the load when its weight is taken up, from the elastic deformation "
+    "of the crane structure and the rope: HC1 for delta >= 0.8 m, HC2 for 0.3 <= delta < 0.8 m, HC3 for "
+    "0.15 <= delta < 0.3 m, HC4 for delta < 0.15 m. These limits are the rule this report applies; they "
+    "are not quoted from the standard's clause, so check them against EN 13001-2 before relying on "
+    "the class.")
 
 
 def hoisting_class(delta: float) -> str:
@@ -115,7 +111,7 @@ Dynamic factor = peak rope force / static hook load (load + hook block, {g(w / 1
 
 {md_table(["v_h [m/s]", "slack [m]", "rope tight at [s]", "winch speed then [m/s]", "peak rope force [kN]", "dynamic factor"], rows)}
 
-**Hoisting class.** {SEARCH_NOTE}
+**Hoisting class.** {HOISTING_CLASS_RULE}
 
 Model's characteristic displacement at the rated load of the Table 1 configuration
 ({g(m_rated, 4)} kg, 85 % of the static tipping load): boom-tip drop

@@ -27,6 +27,6 @@ PAPER_Q0_MIN, PAPER_Q1_MIN = 0.0002, 0.0052      # m, as printed next to Fig. 3 
 EN13001_BETA2 = {"HC1": 0.17, "HC2": 0.34, "HC3": 0.51, "HC4": 0.68}        # s/m
 EN13001_PHI2MIN_HD1 = {"HC1": 1.05, "HC2": 1.10, "HC3": 1.15, "HC4": 1.20}
 # Hoisting class from the characteristic vertical displacement delta of the load [m]
-# (EN 13001-2, informative annex). Not confirmed by the search (see validation.md):
-# the limits below are the rule this report uses.
+# (EN 13001-2, informative annex): the limits below are the rule this report uses,
+# not quoted from the standard's clause (validation.md says so).
 EN13001_HC_DELTA = (("HC1", 0.8), ("HC2", 0.3), ("HC3", 0.15), ("HC4", 0.0))   # class if delta >= limit

@@ -42,7 +42,7 @@ def coulomb(v: float, f_c: float, eps: float) -> float:
 
 
 def rope_stiffness(l_u: float, falls: int, ea: float, dead: float) -> tuple[float, float]:
-    """Hook stiffness k = n^2 EA / (n l_u + l_dead) and dk/dl_u (crane-model.md s. 5)."""
+    """Hook stiffness k = n^2 EA / (n l_u + l_dead) and dk/dl_u (docs/model.md, section 5)."""
     den = falls * max(l_u, 1e-3) + dead
     k = falls * falls * ea / den
     return k, -k * falls / den

@@ -1,4 +1,4 @@
-"""Input and output signals of the crane model (crane-model.md section 8).
+"""Input and output signals of the crane model (docs/fmu.md, Variables).
 
 Plain data, no FMI: the FMU's variable table, the docs and the tests are built from
 these two tuples. Names are public API.

@@ -1,0 +1,83 @@
+"""The README's examples, run as a user runs them; docs that stand alone."""
+import os
+import re
+import shlex
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from crane_cosim.scenario_files import parse_scenario
+from crane_cosim.sweep import grid_cases
+
+ROOT = Path(__file__).resolve().parent.parent
+README = (ROOT / "README.md").read_text()
+
+
+def _section(text, heading):
+    start = text.index(heading)
+    end = text.find("\n## ", start + len(heading))
+    return text[start:end if end > 0 else None]
+
+
+def _blocks(text, lang):
+    return re.findall(rf"```{lang}\n(.*?)```", text, re.S)
+
+
+COMMANDS = [line for block in _blocks(_section(README, "## Commands"), "bash")
+            for line in block.splitlines() if line.startswith("truck-crane ")]
+
+
+def test_every_verb_has_an_example():
+    verbs = {shlex.split(c)[1] for c in COMMANDS}
+    assert verbs == {"demo", "run", "plot", "sweep", "chart", "animate", "build", "ssp"}
+
+
+def test_readme_examples_run_as_written(tmp_path):
+    """Each example in order, in one folder, as a subprocess; dist/ there (TRUCK_CRANE_DIST)."""
+    env = dict(os.environ, TRUCK_CRANE_DIST=str(tmp_path / "dist"),
+               PYTHONPATH=os.pathsep.join([str(ROOT / "fmu_src"), os.environ.get("PYTHONPATH", "")]))
+    (tmp_path / "scenarios").symlink_to(ROOT / "scenarios")
+    for command in COMMANDS:
+        argv = shlex.split(command)[1:]
+        done = subprocess.run([sys.executable, "-m", "crane_cosim", *argv, *(
+            ["--no-progress"] if argv[0] in ("demo", "run", "sweep") else [])],
+            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, f"{command}\n{done.stdout}\n{done.stderr}"
+        if argv[0] == "demo":
+            summary = done.stdout
+    out = tmp_path / "out"
+    assert (out / "result.csv").is_file() and (out / "result.gif").is_file()
+    assert (out / "chart" / "chart.png").is_file() and (out / "sweep" / "sweep.csv").is_file()
+    assert (tmp_path / "luff_hydraulics.csv").is_file()          # ssp run's default output
+    assert len(list((tmp_path / "dist").glob("*.fmu"))) == 3 and len(list((tmp_path / "dist").glob("*.ssp"))) == 3
+    # the README's summary shows the lines the demo prints, in that order
+    def labels(text):
+        return [re.match(r"\s+([a-z -]+?)\s{2,}", line).group(1) for line in text.splitlines()
+                if line.startswith("  ")]
+    assert labels(_blocks(_section(README, "### Reading the summary"), "")[0]) == labels(summary)
+
+
+def test_readme_scenario_and_grid_formats_parse():
+    scenario_toml, grid_toml = _blocks(_section(README, "## Commands"), "toml")
+    scenario = parse_scenario(tomllib.loads(scenario_toml), "README")
+    assert scenario.parameters["load.lift_case"] == 3 and "hoist.speed_cmd" in scenario.commands
+    grid = tomllib.loads(grid_toml)
+    assert len(grid_cases(grid["grid"], grid["fixed"])) == 12
+
+
+def test_docs_stand_alone():
+    """No link to material outside the repository, no development notes."""
+    texts = {p: p.read_text() for p in [ROOT / "README.md", *(ROOT / "docs").glob("*.md"),
+                                        *(ROOT / "fmu_src").rglob("*.py")]}
+    for path, text in texts.items():
+        for needle in ("crane-model.md", "../shared", "house-style", "search tool"):
+            assert needle not in text, f"{path.relative_to(ROOT)} mentions {needle!r}"
+
+
+def test_helper_fmu_docs_are_current():
+    from crane_fmi.tables.helper_docs import DEFAULT_PATH, render
+    text = DEFAULT_PATH.read_text()
+    assert render(text) == text, "run: python -m crane_fmi.tables.helper_docs"
