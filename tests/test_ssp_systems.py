@@ -95,6 +95,18 @@ def test_every_component_binds_one_set_of_its_own_variable_names(packages):
             values = etree.fromstring(archive.read(bindings[0].get("source")))
             names = [p.get("name") for p in values.iter(f"{{{ssp_packages.SSV}}}Parameter")]
             assert names and all(variables[n].causality == "parameter" for n in names), label
+            # one set name per package: Ecos applies sets by name (init(name))
+            assert values.get("name") == label.split("/")[0], label
+
+
+def test_ecos_and_libcosim_read_every_shipped_variant_as_written(packages):
+    from crane_cosim.ssp.ecos_engine import ecos_reads_as_written
+    from crane_cosim.ssp.libcosim_engine import libcosim_readable
+    for system, path in packages.items():
+        for variant in [None] + open_package(path).variants():
+            plan = plan_system(open_package(path, variant))
+            assert ecos_reads_as_written(plan) == system
+            assert libcosim_readable(plan.structure) is None
 
 
 def test_step_size_annotations_for_libcosim_and_omsimulator_agree(packages):

@@ -5,7 +5,9 @@ and its variants, SSP 1.0 section 8: further .ssd files in the archive root) and
 the parameter sets ``*.ssv``.  Every component binds exactly one set whose names
 are the FMU's own variable names, in the FMU's units (no prefix, no mapping), so
 that every SSP 1.0 engine reads the same values, including engines that apply
-only a component's first binding (libcosim) or read no parameter mapping.
+only a component's first binding (libcosim) or read no parameter mapping; every
+set of a package is named after its system, so that Ecos, which applies sets by
+name, reads each variant as written with ``init(<system>)``.
 
 This module adds what must not be typed by hand:
 
@@ -150,7 +152,7 @@ def _hydraulics_set(crane_source: Path, system: str) -> etree._ElementTree:
     entries = [(name, "Real", value, "N" if name.endswith("force") else "m") for name, value in computed.items()]
     comment = (f" LuffHydraulics set of {system}, computed by crane_cosim.ssp_packages from the crane "
                f"({crane_source.name}: static luff cylinder force at t = 0, pivot geometry) ")
-    return _parameter_set(f"{system}_hydraulics", entries, comment)
+    return _parameter_set(system, entries, comment)
 
 
 def _bindings(ssd_path: Path):

@@ -1,8 +1,13 @@
 """Running a package in Ecos (PyPI ``ecospy``), the independent SSP engine.
 
-Ecos 0.7 reads SSP 1.0 with a narrow parser, so the engine writes an
-*Ecos-ready* copy of the package (a directory, which Ecos accepts in
-place of an archive) and lets Ecos parse that:
+Ecos 0.7 reads SSP 1.0 with a narrow parser: one binding per component, no
+prefix, no mapping, parameter sets applied by name (``EcosSimulation.init``).
+A package within those limits whose bindings in the system all name one set
+(the shipped packages: every set is named after its system) is given to Ecos
+*as written* (:func:`ecos_reads_as_written`; a variant through a directory of
+links whose SystemStructure.ssd is the variant's file) and initialized with
+that set.  Any other package is run from an *Ecos-ready* copy (a directory,
+which Ecos accepts in place of an archive) that Ecos parses as intended:
 
 * literal ``ssd:``/``ssc:``/``ssv:`` prefixes (Ecos matches element names
   as text, not by namespace) and ``version="1.0"``;
@@ -122,6 +127,45 @@ def ecos_ready_ssd(plan):
     return etree.ElementTree(root)
 
 
+def ecos_reads_as_written(plan):
+    """The one parameter-set name Ecos initializes the package with as written, or None.
+
+    None when Ecos would not read the package as the runner does (more than
+    one binding per component, a prefix, a mapping, system-level bindings,
+    bindings naming different sets, transformed connections, inout
+    connectors) or a parameter set is chosen.
+    """
+    structure = plan.structure
+    if plan.parameter_set is not None or structure.system_bindings:
+        return None
+    names = set()
+    for component in structure.components.values():
+        if any(c.kind == "inout" for c in component.connectors.values()):
+            return None
+        if len(component.parameter_bindings) > 1:
+            return None
+        for binding in component.parameter_bindings:
+            if binding.prefix or binding.mapping:
+                return None
+            names.add(binding.parameter_set.name)
+    if len(names) != 1 or any(c.transformation is not None for c in structure.connections):
+        return None
+    return names.pop()
+
+
+def _as_written_directory(structure, directory):
+    """``structure.directory`` itself, or for a variant a directory of links whose
+    SystemStructure.ssd is the variant's .ssd (Ecos reads only that name)."""
+    if structure.ssd_name == "SystemStructure.ssd":
+        return structure.directory
+    directory = Path(directory)
+    for entry in structure.directory.iterdir():
+        if entry.suffix != ".ssd":
+            os.symlink(entry.resolve(), directory / entry.name)
+    os.symlink((structure.directory / structure.ssd_name).resolve(), directory / "SystemStructure.ssd")
+    return directory
+
+
 def write_ecos_package(plan, directory):
     """Write the Ecos-ready package into ``directory`` (FMUs are symlinked).
 
@@ -198,7 +242,11 @@ class EcosEngine:
             self._types[full_name] = plan.components[component].variables[variable].type
         self._directory = tempfile.TemporaryDirectory(prefix="ecos_ssp_")
         self._errors = PythonfmuErrors()
-        package = write_ecos_package(plan, self._directory.name)
+        self.as_written_set = ecos_reads_as_written(plan)
+        if self.as_written_set is not None:
+            package = _as_written_directory(plan.structure, self._directory.name)
+        else:
+            package = write_ecos_package(plan, self._directory.name)
         try:
             self.simulation = EcosSimulation(step_size, ssp_path=str(package))
         except Exception as error:
@@ -214,8 +262,15 @@ class EcosEngine:
         return {name: getters[self._types[name]](ecos_identifier(name)) for name in self.recorded}
 
     def initialize(self, start_time, stop_time):
-        """``EcosSimulation.init`` with the resolved parameter set."""
-        self.simulation.init(start_time, ECOS_PARAMETER_SET if self._has_parameters else None)
+        """``EcosSimulation.init`` with the package's set (as written) or the resolved one."""
+        if self.as_written_set is not None:
+            parameter_set = self.as_written_set
+        else:
+            parameter_set = ECOS_PARAMETER_SET if self._has_parameters else None
+        if not self.simulation.init(start_time, parameter_set):
+            from ecospy import EcosLib
+            said = self._errors.messages[0] if self._errors.messages else EcosLib.get_last_error() or "no message"
+            raise RuntimeError(f"Ecos could not initialize the system: {said}")
         return self.read_recorded()
 
     def step(self, time, step_size):

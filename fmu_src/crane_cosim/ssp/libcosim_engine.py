@@ -17,7 +17,8 @@ runs on values other than those the package states:
   String variables cannot be recorded.
 
 Rows: libcosim's clock is integer nanoseconds; every FMU gets the same
-communication points as in the runner.  Outputs are libcosim's samples; a
+communication points as in the runner.  Outputs are libcosim's observed
+values (time series for the start row, last values after each step); a
 connection's end column holds the value handed to the input for the next
 step, computed from its start sample and transformation exactly as the
 runner's masters record it (libcosim's own input sample lags one step).
@@ -131,7 +132,7 @@ class LibcosimEngine:
             str(structure.directory / structure.ssd_name)
         log_output_level(CosimLogLevel.WARNING)
         self._log = _StdoutCapture()
-        self.execution = self.observer = None
+        self.execution = self.observer = self.last_values = None
         try:
             if structure.default_experiment.step_size == step_size:
                 self.execution = CosimExecution.from_ssp_file(source)
@@ -146,15 +147,23 @@ class LibcosimEngine:
             self.close()
             raise SSPError(f"libcosim left {len(unresolved)} parameter(s) unresolved, first: {unresolved[0]}")
         self._index = {info.name.decode(): info.index for info in self.execution.slave_infos()}
+        # the time series give the step-0 sample (taken inside the first step); the
+        # last-value observer every later one (the time series' look-up by step number
+        # walks the series: quadratic over a run)
         self.observer = CosimObserver.create_time_series()
+        self.last_values = CosimObserver.create_last_value()
         self.execution.add_observer(self.observer)
+        self.execution.add_observer(self.last_values)
+        self._kinds = {"Real": CosimVariableType.REAL, "Integer": CosimVariableType.INTEGER}
         for _, component, reference, type_name in self._sampled:
-            kind = CosimVariableType.REAL if type_name == "Real" else CosimVariableType.INTEGER
-            self.observer.start_time_series(self._index[component], reference, kind)
+            self.observer.start_time_series(self._index[component], reference, self._kinds[type_name])
         self._get_samples = {"Real": self._library.cosim_observer_slave_get_real_samples,
                              "Integer": self._library.cosim_observer_slave_get_integer_samples}
         for function in self._get_samples.values():
             function.restype = ctypes.c_int64
+        self._groups = {}
+        for name, component, reference, type_name in self._sampled:
+            self._groups.setdefault((component, type_name), []).append((name, reference))
 
     def _sampled_variables(self, plan):
         """``[(column, component, value reference, type)]`` read from libcosim's time series."""
@@ -188,9 +197,23 @@ class LibcosimEngine:
             raise RuntimeError(f"libcosim has no sample of {component} reference {reference} at step {step_number}")
         return values[0]
 
+    def _latest(self):
+        sampled = {}
+        for (component, type_name), entries in self._groups.items():
+            read = self.last_values.last_real_values if type_name == "Real" else \
+                self.last_values.last_integer_values
+            values = read(self._index[component], [reference for _, reference in entries])
+            sampled.update({name: value for (name, _), value in zip(entries, values)})
+        return sampled
+
     def _row(self, step_number):
-        sampled = {name: self._sample(component, reference, type_name, step_number)
-                   for name, component, reference, type_name in self._sampled}
+        if step_number == 0:
+            sampled = {name: self._sample(component, reference, type_name, 0)
+                       for name, component, reference, type_name in self._sampled}
+            for _, component, reference, type_name in self._sampled:
+                self.observer.stop_time_series(self._index[component], reference, self._kinds[type_name])
+        else:
+            sampled = self._latest()
         row = {}
         for name in self.recorded:
             connection = self._sources.get(name)
@@ -236,6 +259,6 @@ class LibcosimEngine:
 
     def close(self):
         """Release the execution and give the standard output back."""
-        self.observer = None
+        self.observer = self.last_values = None
         self.execution = None
         self._log.close()
