@@ -48,6 +48,9 @@ def test_readme_examples_run_as_written(tmp_path):
         assert done.returncode == 0, f"{command}\n{done.stdout}\n{done.stderr}"
         if argv[0] == "demo":
             summary = done.stdout
+        if argv == ["build"]:       # quiet: one line per file built
+            lines = done.stdout.splitlines()
+            assert len(lines) == 6 and all(line.startswith("built ") for line in lines), done.stdout
     out = tmp_path / "out"
     assert (out / "result.csv").is_file() and (out / "result.gif").is_file()
     assert (out / "chart" / "chart.png").is_file() and (out / "sweep" / "sweep.csv").is_file()

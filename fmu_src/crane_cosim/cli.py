@@ -67,6 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="out", help="output folder (default: ./out)")
     _add_fmu_option(demo)
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
+    demo.add_argument("-v", "--verbose", action="store_true", help="list the FMU's contents when it is built")
 
     run = verbs.add_parser("run", help="run a scenario file (TOML)",
                            description="Run a scenario TOML file (format: README.md, 'Scenario files'). "
@@ -78,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plots", action="store_true", help="write the CSV only")
     _add_fmu_option(run)
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("-v", "--verbose", action="store_true", help="list the FMU's contents when it is built")
 
     sweep = verbs.add_parser("sweep", help="static and dynamic stability over a grid of configurations",
                              description="For every case of the grid: static support loads, tipping load, "
@@ -133,7 +135,7 @@ def _resolve_scenario_path(text: str) -> Path:
     return path
 
 
-def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True):
+def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True, verbose=False):
     """Simulate ``scenario`` writing ``out_dir/result.csv`` row by row; returns (result, csv path)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = out_dir / "result.csv"
@@ -141,7 +143,7 @@ def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True):
     n = int(round(scenario.duration / scenario.output_interval))
     if engine == "fmu":
         resolve_parameters(scenario.parameters)           # one-line ParameterError before the build
-        fmu = ensure_fmu(fmu, log=lambda m: print(m, file=sys.stderr))
+        fmu = ensure_fmu(fmu, log=lambda m: print(m, file=sys.stderr), verbose=verbose)
     with CsvWriter(csv_path, names, output_units()) as writer:
         bar = _progress(n, scenario.name, progress)
         try:
@@ -167,7 +169,7 @@ def cmd_demo(args) -> int:
     t0 = time.perf_counter()
     out = Path(args.out)
     scenario = scenarios.table1_case(1)
-    result, csv_path = run_to_csv(scenario, out, "fmu", args.fmu, not args.no_progress)
+    result, csv_path = run_to_csv(scenario, out, "fmu", args.fmu, not args.no_progress, args.verbose)
     print(f"demo: {scenario.description}, {scenario.duration:g} s through the TruckCrane FMU")
     pngs = _summary_and_plots(scenario, result, out)
     print(f"wrote {csv_path} and {len(pngs)} plots to {out}/ in {time.perf_counter() - t0:.1f} s")
@@ -193,7 +195,7 @@ def cmd_run(args) -> int:
     scenario = load_scenario(_resolve_scenario_path(args.scenario))
     out = Path(args.out)
     t0 = time.perf_counter()
-    result, csv_path = run_to_csv(scenario, out, args.engine, args.fmu, not args.no_progress)
+    result, csv_path = run_to_csv(scenario, out, args.engine, args.fmu, not args.no_progress, args.verbose)
     print(f"{scenario.name}: {len(result)} rows, t = 0 .. {result['time'][-1]:g} s ({args.engine} engine)")
     pngs = _summary_and_plots(scenario, result, out, plots=not args.no_plots)
     print(f"wrote {csv_path}" + (f" and {len(pngs)} plots" if pngs else "")

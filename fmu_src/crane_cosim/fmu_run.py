@@ -86,10 +86,11 @@ def build_fmus(dest=None, only=("TruckCrane",), verbose=False, log=print) -> lis
         return build(dest, only, verbose=verbose, log=log)
 
 
-def ensure_fmu(path=None, log=print) -> Path:
-    """The TruckCrane FMU at ``path`` (default dist/), built first if missing or stale.
+def ensure_fmu(path=None, log=print, verbose=False) -> Path:
+    """The TruckCrane FMU at ``path`` (default dist/), built first if missing or stale
+    (one ``log`` line; ``verbose`` lists its contents).
 
-    An explicit ``path`` outside the repository's dist/ is used as it is.
+    An explicit ``path`` outside the default dist/ is used as it is.
     """
     path = Path(path) if path else default_fmu_path()
     if path.resolve() != default_fmu_path().resolve():
@@ -97,8 +98,7 @@ def ensure_fmu(path=None, log=print) -> Path:
             raise FileNotFoundError(f"{path}: no such FMU")
         return path
     if fmu_is_stale(path):
-        log(f"building {path} (missing or older than its sources) ...")
-        build_fmus(path.parent, log=log)
+        build_fmus(path.parent, log=log, verbose=verbose)
     return path
 
 

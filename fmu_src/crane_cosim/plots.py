@@ -197,7 +197,7 @@ def _margin(r, t, name, hoist, warning):
     ax.plot(t, r["stability.margin"], color="tab:green", lw=1.3, label="margin")
     ax.axhline(0.0, color="red", lw=1.0, label="0: a support lifts off")
     ax.axhline(r["stability.margin"][0], color="0.3", ls=":", lw=0.9, label="static value (t = 0)")
-    ax.set_ylabel("smallest support load /\n(total weight / 4) [1]")
+    ax.set_ylabel("smallest support load /\n(weight on supports / 4) [1]")
     ax.set_ylim(min(-0.05, r["stability.margin"].min() - 0.05), max(1.05, r["stability.margin"].max() + 0.05))
     _mark_hoist(ax, hoist)
     zoom = ax.inset_axes([0.1, 0.6, 0.45, 0.3])       # the dynamics on their own scale

@@ -1,7 +1,8 @@
 """The figures a crane engineer reads first from a lift.
 
 * peak and smallest support load (S0..S3) and the smallest stability margin
-  (``stability.margin``: smallest support load over a quarter of the total weight;
+  (``stability.margin``: smallest support load over a quarter of the weight the
+  supports carry;
   1 evenly loaded, 0 a support lifting off);
 * the dynamic factor: peak rope force over the static hook load (load and hook
   block weight), always, whatever the lift case (EN 13001-2's phi2 is defined so);
@@ -54,7 +55,7 @@ class LiftSummary:
         out = [f"peak support load      {self.peak_support_force / 1e3:10.2f} kN ({self.peak_support})",
                f"min support load       {self.min_support_force / 1e3:10.2f} kN",
                f"min stability margin   {self.min_stability_margin:10.4f}  (min support load / quarter of "
-               f"the total weight; 0 = lift-off)",
+               f"the weight on the supports; 0 = lift-off)",
                f"dynamic factor         {self.dynamic_factor:10.4f}  (peak rope force "
                f"{self.peak_rope_force / 1e3:.2f} kN / static hook load {self.static_hook_load / 1e3:.2f} kN)",
                f"load clear of ground   {clear}",
