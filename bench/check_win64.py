@@ -15,14 +15,20 @@ then ``crane_advance`` every communication step (state and outputs). The same
 calls on the Linux library (through ``truck_crane.native``) give the reference.
 
 Each step starts from the state (and tipping latch) the Linux library started it
-from, so a difference is what one call computes differently. Printed per scenario:
-how many numbers were compared, how many are bit-identical, and the largest
-difference relative to the largest |value| of the same quantity (an array of the
-evaluation at the start, or one state or output over the run). Exit
-status 1 if that exceeds ``--tol``, 2 if mingw-w64 or wine is missing. The last
-column is the same measure with the Windows run stepping on from its own states (a
-free run): where the C runtimes' sin, cos, ... differ in a last bit, the dynamics
-carry that on, so this one grows with the simulated time and is not held to ``--tol``.
+from, so a difference is what one call computes differently; ``crane_rhs`` is also
+called at each step's start. Printed per scenario: how many numbers were compared,
+how many are bit-identical, and the largest difference relative to the largest
+|value| of the same quantity, or absolute where that is below 1 in SI units (a
+quantity is an array of the evaluation at the start, or one state, derivative or
+output over the run), for single evaluations (``crane_rhs``,
+``crane_evaluate``, the kernels) and for whole steps (``crane_advance``: RK4
+sub-steps, outputs). Exit status 1 if either exceeds ``--tol``, 2 if mingw-w64 or
+wine is missing. Where a single evaluation differs by more than ``--tol``, the line
+also gives the Linux library's own sensitivity of that quantity to one rounding (one
+coordinate moved by one unit in the last place), for scale. The last column is the step measure with the Windows run stepping
+on from its own states (a free run): where the C runtimes' sin, cos, pow or tanh
+differ in a last bit, the dynamics carry that on, so this one grows with the
+simulated time and is not held to ``--tol``.
 What this does not test: a Windows Python host (ctypes on Windows, pythonfmu's Windows
 binary); the harness is a C program.
 """
@@ -86,15 +92,16 @@ def linux_reference(st: native.NativeStepper, x0, h, sub, U):
     st.x[:] = x0
     st.out[:] = 0.0
     tipped = False
-    steps = np.empty((len(U), 1 + NX + NOUT))
+    steps = np.empty((len(U), NX + 1 + NX + NOUT))
     starts, latches = np.empty((len(U), NX)), np.zeros(len(U), dtype="<i4")
     for k, u in enumerate(U):
         starts[k], latches[k] = st.x, tipped
         st.u[:] = u
+        xdot = st.rhs(st.x, u)
         rc = st.advance(h, sub, tipped)
         if rc >= 0:
             tipped = bool(rc & native.ADVANCE_TIPPED)
-        steps[k] = np.concatenate([[rc], st.x, st.out])
+        steps[k] = np.concatenate([xdot, [rc], st.x, st.out])
     return parts + [steps.ravel()], starts, latches
 
 
@@ -107,11 +114,13 @@ def harness_input(st: native.NativeStepper, x0, h, sub, U, starts, latches, free
                      np.ascontiguousarray(starts).tobytes(), latches.tobytes()])
 
 
-#: names of the quantities() in order
+#: names of the quantities() in order, and whether each is one evaluation (else a step)
 NAMES = (["x' (qd)", "x' (qdd)"] + [f"x'[{i}]" for i in range(2 * NQ, NX)]
          + ["M", "Q", "h", "drive", "r", "vel", "support", "V", "T", "rope", "lc", "dlc"]
          + ["generators r", "generators J", "generators gamma", "potential V", "potential dV"]
+         + [f"x'[{i}]" for i in range(NX)]
          + ["advance result"] + [f"x[{i}]" for i in range(NX)] + [o.name for o in OUTPUTS])
+ONE_EVALUATION = [i < NX - 2 * NQ + 2 + 12 + 5 + NX for i in range(len(NAMES))]
 
 
 def quantities(parts: list[np.ndarray], n_steps: int) -> list[np.ndarray]:
@@ -126,26 +135,46 @@ def quantities(parts: list[np.ndarray], n_steps: int) -> list[np.ndarray]:
     return groups + list(steps.reshape(n_steps, -1).T)
 
 
-def compare(ref: list[np.ndarray], got: np.ndarray, n_steps: int) -> tuple[int, int, float, str]:
-    """(numbers, bit-identical, largest |difference| / largest |value| of its quantity,
-    that quantity's name)."""
+def compare(ref: list[np.ndarray], got: np.ndarray, n_steps: int):
+    """Numbers compared, bit-identical, and for one evaluation and for one step: the
+    largest |difference| / largest |value| of its quantity and that quantity's name."""
     sizes = [a.size for a in ref]
     if got.size != sum(sizes):
         raise SystemExit(f"the harness wrote {got.size} numbers, expected {sum(sizes)}")
     n = same = 0
-    worst, where = 0.0, "-"
-    pairs = zip(NAMES, quantities(ref, n_steps), quantities(np.split(got, np.cumsum(sizes)[:-1]), n_steps))
-    for name, a, b in pairs:
+    worst = {True: (0.0, "-"), False: (0.0, "-")}
+    pairs = zip(NAMES, ONE_EVALUATION, quantities(ref, n_steps),
+                quantities(np.split(got, np.cumsum(sizes)[:-1]), n_steps))
+    for name, evaluation, a, b in pairs:
         n += a.size
         same += int(np.count_nonzero((a == b) | (np.isnan(a) & np.isnan(b))))
         if not np.array_equal(np.isnan(a), np.isnan(b)):
-            return n, same, np.inf, name
-        a, b = a[~np.isnan(a)], b[~np.isnan(b)]
-        scale = np.max(np.abs(a), initial=0.0)
-        d = float(np.max(np.abs(a - b), initial=0.0)) / scale if scale > 0 else (np.inf if np.any(b) else 0.0)
-        if d > worst:
-            worst, where = d, name
-    return n, same, worst, where
+            d = np.inf
+        else:
+            a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+            # relative to the quantity's largest |value|, absolute below 1 (SI units): a
+            # quantity that stays near zero (a sway across a symmetric lift, a crane at
+            # rest) is all rounding noise, which no relative measure can judge
+            d = float(np.max(np.abs(a - b), initial=0.0)) / max(float(np.max(np.abs(a), initial=0.0)), 1.0)
+        if d > worst[evaluation][0]:
+            worst[evaluation] = (d, name)
+    return n, same, worst[True], worst[False]
+
+
+def one_ulp_sensitivity(st: native.NativeStepper, starts, U, column: str) -> float:
+    """The Linux library's own sensitivity of x' component ``column`` (a name x'[i]) to
+    one rounding: the largest change when one coordinate q_j of a step's start state
+    moves by one unit in the last place, in the measure of compare() (every 10th step)."""
+    i = int(column[3:-1])
+    values = np.array([st.rhs(x, u)[i] for x, u in zip(starts, U)])
+    scale = max(float(np.max(np.abs(values))), 1.0)
+    worst = 0.0
+    for x, u, v in zip(starts[::10], U[::10], values[::10]):
+        for j in range(NQ):
+            xj = x.copy()
+            xj[j] = np.nextafter(xj[j], np.inf)
+            worst = max(worst, abs(st.rhs(xj, u)[i] - v))
+    return worst / scale
 
 
 def main(argv=None) -> int:
@@ -171,9 +200,9 @@ def main(argv=None) -> int:
         subprocess.run([mingw, "-O2", "-std=c99", "-I", str(src_dir), str(ROOT / "bench" / "win64_harness.c"),
                         "-o", str(exe)], check=True)
         env = {**os.environ, "WINEDEBUG": "-all", "WINEPREFIX": os.environ.get("WINEPREFIX", str(tmp / "prefix"))}
-        print(f"{'':27s} {'each step from the same state':^53s} {'free run':>10s}")
-        print(f"{'scenario':20s} {'steps':>6s} {'numbers':>8s} {'identical':>9s} {'max diff':>10s} "
-              f"{'in':>24s} {'max diff':>10s}")
+        print(f"{'':19s} {'':5s} {'':7s} {'':7s} {'one evaluation':^19s} {'one step':^21s} {'free run':>8s}")
+        print(f"{'scenario':19s} {'steps':>5s} {'numbers':>7s} {'same':>7s} {'max diff':>8s} {'in':>10s} "
+              f"{'max diff':>8s} {'in':>12s} {'max diff':>8s}")
         for name, make in ALL.items():
             scenario = make()
             sim = CraneSimulator(scenario.parameters, backend="native")
@@ -190,9 +219,11 @@ def main(argv=None) -> int:
                 if res.returncode != 0:
                     raise SystemExit(f"{name}: harness failed ({res.returncode}): {res.stderr.strip()[-400:]}")
                 results.append(compare(ref, np.fromfile(tmp / "out.bin", dtype="<f8"), len(U)))
-            (n, same, worst, where), (_, _, drift, _) = results
-            failed |= not worst <= args.tol
-            print(f"{name:20s} {len(U):6d} {n:8d} {same:9d} {worst:10.2g} {where:>24s} {drift:10.2g}")
+            (n, same, (e, e_in), (s, s_in)), (_, _, _, (drift, _)) = results
+            ulp = one_ulp_sensitivity(st, starts, U, e_in) if e > args.tol and e_in.startswith("x'[") else None
+            failed |= not max(e, s) <= args.tol
+            print(f"{name:19s} {len(U):5d} {n:7d} {same:7d} {e:8.2g} {e_in:>10s} {s:8.2g} {s_in:>12s} {drift:8.2g}"
+                  + (f"   (Linux, one ulp of one q: {ulp:.2g} in {e_in})" if ulp is not None else ""))
     print("FAILED: differences above" if failed else f"OK: every number within {args.tol:g}",
           f"--tol {args.tol:g}" if failed else "")
     return 1 if failed else 0

@@ -10,8 +10,8 @@
  * u[n_steps][NU], then the start of each step: x[n_steps][NX], int32 tipped[n_steps].
  * OUTPUT: doubles: crane_rhs(x0, u0); crane_evaluate's diagnostics (M, Q, h, drive,
  * r, vel, support, V, T, rope, lc, dlc); crane_generators (r, J, gam) and
- * crane_potential (V, dV) at x0; then per step of crane_advance: its result code,
- * x[NX], out[NOUT]. Each step starts from the given state and latch (the Linux
+ * crane_potential (V, dV) at x0; then per step: crane_rhs at its start, and
+ * crane_advance's result code, x[NX], out[NOUT]. Each step starts from the given state and latch (the Linux
  * library's), or with free_run != 0 from the harness's own previous step.
  */
 #include <stdint.h>
@@ -123,6 +123,8 @@ int main(int argc, char **argv)
             memcpy(x, xs + (size_t)k * CRANE_NX, sizeof x);
             tipped = latch[k];
         }
+        ((rhs_fn)sym(lib, "crane_rhs"))(&m, x, u + (size_t)k * CRANE_NU, xdot);   /* at the step's start */
+        put(xdot, CRANE_NX);
         int rc = advance(&m, x, u + (size_t)k * CRANE_NU, h, sub_step, tipped, o, &info);
         if (rc >= 0)
             tipped = (rc & CRANE_ADVANCE_TIPPED) != 0;
