@@ -300,7 +300,8 @@ class NativeStepper:
     new stepper after changing the model. ``step`` mirrors the RK4 loop of
     ``CraneSimulator.step`` (inputs held, equal sub-steps <= ``solver.max_step``) and
     ``rhs`` mirrors ``CraneModel.evaluate`` without diagnostics. A singular mass
-    matrix gives NaN (the simulator's finiteness check then reports it).
+    matrix gives NaN (the simulator's finiteness check then reports it). One stepper
+    serves one thread at a time: its calls share argument buffers.
 
     Parameters
     ----------
@@ -384,6 +385,13 @@ class NativeStepper:
         self._eval = lib.crane_evaluate
         self._eval.argtypes, self._eval.restype = [vp, vp, vp, vp, vp], ctypes.c_int
         self._diag = _CraneDiag()
+        d, arr = self._diag, np.ctypeslib.as_array     # numpy views of its arrays, made once
+        self._diag_arrays = dict(M=arr(d.M).reshape(_NQ, _NQ), support=arr(d.support),
+                                 r=arr(d.r).reshape(-1, 3), vel=arr(d.vel).reshape(-1, 3),
+                                 drive=arr(d.drive), Q=arr(d.Q), h=arr(d.h))
+        self._p_diag = ctypes.addressof(d)
+        self._x_arg, self._u_arg, self._xdot = np.zeros(_NX), np.zeros(_NU), np.zeros(_NX)
+        self._p_x_arg, self._p_u_arg, self._p_xdot = _ptr(self._x_arg), _ptr(self._u_arg), _ptr(self._xdot)
         self._step = lib.crane_step
         self._step.argtypes = [vp, vp, vp, ctypes.c_double, ctypes.c_double, vp]
         self._step.restype = ctypes.c_int
@@ -418,28 +426,30 @@ class NativeStepper:
         """The paper's zero of q8 (known after the statics), for boom.dip_vertical_paper."""
         self._c.q8_unloaded = float(value)
 
+    def _load(self, x, u) -> None:
+        """x, u into the stepper's argument buffers (their addresses computed once: the
+        statics and the linearization call rhs/evaluate some 200 times at start-up)."""
+        self._x_arg[:] = _as_input(x, _NX).reshape(_NX)
+        self._u_arg[:] = _as_input(u, _NU).reshape(_NU)
+
     def rhs(self, x, u) -> np.ndarray:
         """State derivative x' = f(x, u), as ``CraneModel.evaluate(x, u)``."""
-        x, u = _as_input(x, _NX), _as_input(u, _NU)
-        xdot = np.empty(_NX)
-        self._rhs(self._cp, _ptr(x), _ptr(u), _ptr(xdot))
-        return xdot
+        self._load(x, u)
+        self._rhs(self._cp, self._p_x_arg, self._p_u_arg, self._p_xdot)
+        return self._xdot.copy()
 
     def evaluate(self, x, u, diagnostics: bool = False):
         """``CraneModel.evaluate`` in C: x' and, if asked, the same diagnostics dict
         (M, V, T, support, rope, r, vel, lc, dlc, drive, on_ground, at_stop, Q, h)."""
         if not diagnostics:
             return self.rhs(x, u)
-        x, u = _as_input(x, _NX), _as_input(u, _NU)
-        xdot = np.empty(_NX)
+        self._load(x, u)
         d = self._diag
-        self._eval(self._cp, _ptr(x), _ptr(u), _ptr(xdot), ctypes.addressof(d))
-        arr = np.ctypeslib.as_array
-        return xdot, dict(
-            M=arr(d.M).reshape(_NQ, _NQ).copy(), V=d.V, T=d.T, support=arr(d.support).copy(),
-            rope=d.rope, r=arr(d.r).reshape(-1, 3).copy(), vel=arr(d.vel).reshape(-1, 3).copy(),
-            lc=d.lc, dlc=d.dlc, drive=arr(d.drive).copy(), on_ground=bool(d.on_ground),
-            at_stop=bool(d.at_stop), Q=arr(d.Q).copy(), h=arr(d.h).copy())
+        self._eval(self._cp, self._p_x_arg, self._p_u_arg, self._p_xdot, self._p_diag)
+        out = {k: v.copy() for k, v in self._diag_arrays.items()}
+        out.update(V=d.V, T=d.T, rope=d.rope, lc=d.lc, dlc=d.dlc, on_ground=bool(d.on_ground),
+                   at_stop=bool(d.at_stop))
+        return self._xdot.copy(), out
 
     def step(self, x, u, h: float, sub_step: float | None = None) -> np.ndarray:
         """State after the communication interval h with inputs u held (new array).
