@@ -258,19 +258,37 @@ def _refusing_package(packages, tmp_path):
     return directory
 
 
-@pytest.mark.parametrize("engine", ENGINES)
-def test_a_refusing_fmu_fails_the_run_in_every_engine_with_its_own_message(packages, tmp_path, engine):
-    package = _refusing_package(packages, tmp_path)
-    output = tmp_path / f"{engine}.csv"
-    done = subprocess.run([sys.executable, "-m", "crane_cosim.ssp", "run", str(package), "--engine", engine,
-                           "-o", str(output), "--no-progress"], capture_output=True, text=True, timeout=300,
-                          cwd=tmp_path)
+def _run_cli(package, engine, output, *options):
+    return subprocess.run([sys.executable, "-m", "crane_cosim.ssp", "run", str(package), "--engine", engine,
+                           "-o", str(output), "--no-progress", *options], capture_output=True, text=True,
+                          timeout=300, cwd=output.parent)
+
+
+def _one_error_line(done):
     assert done.returncode == 1, done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
-    assert "initialization failed" in lines[0] and "no static equilibrium" in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_refusing_fmu_fails_the_run_in_every_engine_with_its_own_message(packages, tmp_path, engine):
+    output = tmp_path / f"{engine}.csv"
+    line = _one_error_line(_run_cli(_refusing_package(packages, tmp_path), engine, output))
+    assert "initialization failed" in line and "no static equilibrium" in line, line
     rows = output.read_text().splitlines()
     assert len(rows) == 2 and rows[1].startswith("0.0,")   # header and the row at t = 0, kept
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_crane_tipping_mid_run_fails_every_engine_and_keeps_the_rows(packages, tmp_path, engine):
+    # at a 10 ms communication step the valve-cylinder loop is unstable (docs/ssp.md): the crane
+    # tips over, logs it and refuses the step from t = 0.42 s
+    output = tmp_path / f"{engine}.csv"
+    line = _one_error_line(_run_cli(packages["luff_hydraulics"], engine, output, "--step", "0.01"))
+    assert "tipped over" in line and "t=0.42" in line, line
+    rows = output.read_text().splitlines()[1:]
+    assert len(rows) == 43 and float(rows[-1].split(",")[0]) == pytest.approx(0.42)
 
 
 def test_a_source_folder_run_says_how_to_build_the_package():
@@ -292,3 +310,44 @@ def test_libcosim_unresolved_parameters_fail_the_run(packages, tmp_path):
     controller.write_text(controller.read_text().replace('name="luff.kp"', 'name="luff.kpp"'))
     with pytest.raises(SSPError, match=r"libcosim left 1 parameter\(s\) unresolved.*luff.kpp"):
         LibcosimEngine(plan, ["Crane.q[12]"], 0.01, directory)
+
+
+def _doc_table(after):
+    """Rows (lists of cells) of the first markdown table after the line starting with ``after``."""
+    lines = (ROOT / "docs" / "ssp.md").read_text().splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(after))
+    rows = []
+    for line in lines[start + 1:]:
+        if line.startswith("|"):
+            rows.append([cell.strip().strip("`") for cell in line.strip("|").split("|")])
+        elif rows:
+            break
+    return rows[2:]   # without header and rule
+
+
+def _stated(text, carried):
+    """The value as docs/ssp.md writes it: to its last written digit."""
+    if text in ("true", "false"):
+        return carried is (text == "true")
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    return round(float(carried), decimals) == float(text)
+
+
+def test_docs_state_what_the_packages_carry(packages):
+    overview = _doc_table("Three SSP 1.0 packages")
+    assert sorted(row[0] for row in overview) == sorted(ssp_packages.SYSTEMS)
+    for system, _, variants, step, stop in overview:
+        structure = open_package(packages[system])
+        assert structure.variants() == [v for v in variants.split(", ") if v]
+        assert structure.default_experiment.step_size == float(step.split()[0])
+        assert structure.default_experiment.stop_time == float(stop.split()[0])
+    rows = _doc_table("Every component binds exactly one parameter set")
+    assert len(rows) >= 15
+    for system, file_name, name, value, unit in rows:
+        with zipfile.ZipFile(packages[system]) as archive:
+            root = etree.fromstring(archive.read(file_name))
+        entry = next(p for p in root.iter(f"{{{ssp_packages.SSV}}}Parameter") if p.get("name") == name)
+        text = entry[0].get("value")
+        carried = text == "true" if text in ("true", "false") else float(text)
+        assert _stated(value, carried), (system, file_name, name, value, text)
+        assert (entry[0].get("unit") or "") == unit, (system, name)
