@@ -26,7 +26,7 @@ PROBE = textwrap.dedent('''
         variable_table = VariableTable([
             real_input("u", "m", "Input length.", 0.0),
             real_output("y", "m", "k*u + number of steps.", depends_on=("u",)),
-            real_parameter("k", "1", "Gain.", 2.0, min=0.0, max=10.0),
+            real_parameter("k", "1", "Gain.", 2.0, min=0.0, max=10.0, variability="tunable"),
             integer_parameter("n.offset", "Integer offset added to y.", 0, -5, 5),
             boolean_parameter("fail_in_step", "Raise inside advance().", False),
         ])
@@ -39,9 +39,9 @@ PROBE = textwrap.dedent('''
             self.count += 1
             self.values[1] = self.k * self.values[0] + self.count + self.offset
         def get_model_state(self):
-            return self.count
+            return [self.count]
         def set_model_state(self, s):
-            self.count = s
+            self.count = int(s[0])
 ''')
 
 

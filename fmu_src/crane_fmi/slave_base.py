@@ -10,20 +10,24 @@ Error handling
 --------------
 pythonfmu 0.7.0's C wrapper turns *any* Python exception into ``fmi2Fatal``
 and releases the Python slave object while keeping dangling pointers to it
-(``handle_py_exception`` in ``PySlaveInstance.cpp``); the host may then crash in
-``fmi2FreeInstance``.  No Python return value maps to ``fmi2Error``:
-``do_step`` returning ``False`` gives ``fmi2Discard`` with
-``fmi2GetBooleanStatus(fmi2Terminated) = true``; everything else gives
-``fmi2OK``.  Therefore this mixin never lets an exception out: it logs the
-problem with ``Fmi2Status.error`` (forwarded to the host's logger when the host
-enabled logging), enters a *failed* state, and every later ``do_step`` returns
-``False`` (``fmi2Discard``).
+(``handle_py_exception`` in ``PySlaveInstance.cpp``); the next call on the
+instance, even ``fmi2FreeInstance``, then crashes the host.  No Python return
+value maps to ``fmi2Error``: ``do_step`` returning ``False`` gives
+``fmi2Discard`` with ``fmi2GetBooleanStatus(fmi2Terminated) = true``; every
+other call gives ``fmi2OK``.  Therefore every method the C wrapper calls catches
+everything: it logs the cause with ``Fmi2Status.error`` (forwarded to the
+host's logger), answers with values of the type and number the wrapper reads,
+and enters the *failed* state, FMI's meaning of ``fmi2Error`` ("the simulation
+cannot be continued with this instance"); every later ``do_step`` returns
+``False`` (``fmi2Discard``, terminated) and names the first cause.
+
+Life cycle: fixed parameters are refused once initialization is over, a step
+must start where the last one ended, and nothing but getting values is accepted
+after ``fmi2Terminate``.  FMU states are :mod:`crane_fmi.fmu_state` records.
 """
 from __future__ import annotations
 
-import copy
 import math
-import pickle
 from typing import Any, ClassVar, Dict, Optional
 
 import numpy as np
@@ -31,6 +35,7 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 
+from . import fmu_state
 from .variables import VariableTable
 
 _TYPE_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
@@ -71,6 +76,8 @@ class TableSlave:
     variable_table: ClassVar[VariableTable]
     #: (start, stop, step) written as DefaultExperiment
     default_experiment_values: ClassVar[tuple] = (0.0, 10.0, 1e-3)
+    #: why this FMU must not run (its bundled code is missing), refused at initialization
+    bundle_problem: ClassVar[str] = ""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -82,6 +89,8 @@ class TableSlave:
         settable = np.array([v.causality in ("input", "parameter") for v in table])
         self._gettable = {t: codes == c for t, c in _TYPE_CODES.items()}
         self._settable = {t: (codes == c) & settable for t, c in _TYPE_CODES.items()}
+        self._fixed = np.array([v.causality == "parameter" and v.variability == "fixed" for v in table])
+        self._parameter_idx = np.flatnonzero([v.causality == "parameter" for v in table])
         self._is_input = np.array([v.causality == "input" for v in table], dtype=bool)
         self._lower = np.array([-np.inf if v.min is None else v.min for v in table])
         self._upper = np.array([np.inf if v.max is None else v.max for v in table])
@@ -95,11 +104,14 @@ class TableSlave:
         # set -> (vrs, key, lower, upper); the host asks with the same lists every step
         no_vrs = ([], slice(0, 0))
         self._get_cache = {t: no_vrs for t in _TYPE_CODES}
-        self._set_cache = {t: no_vrs + (np.empty(0), np.empty(0)) for t in _TYPE_CODES}
+        self._set_cache = {t: no_vrs + (np.empty(0), np.empty(0), False) for t in _TYPE_CODES}
         self._initialized = False
+        self._terminated = False
         self._warned_saturation = set()
         self.failed = False
+        self.first_error = ""
         self.time = 0.0
+        self._model_parameters = None     # parameter values the model was built from
         for v in table:
             cls = _TYPE_CLASSES[v.type]
             start_value = None if v.causality == "output" else v.start
@@ -121,12 +133,14 @@ class TableSlave:
         and writing outputs to ``self.values``."""
         raise NotImplementedError
 
-    def get_model_state(self) -> Any:
-        """State kept outside ``self.values`` (deep-copied and pickled by the mixin)."""
-        return None
+    def get_model_state(self) -> np.ndarray:
+        """State kept outside ``self.values``, as float64 numbers (the mixin serializes it)."""
+        return np.empty(0)
 
-    def set_model_state(self, state: Any) -> None:
-        """Restore what :meth:`get_model_state` returned."""
+    def set_model_state(self, state: np.ndarray) -> None:
+        """Restore what :meth:`get_model_state` returned (a float64 array, length not yet
+        checked: raise ``ValueError`` naming what is wrong).  The model was built from
+        the restored parameters before this is called."""
 
     # ------------------------------------------------------------- name helpers
     def index(self, name: str) -> int:
@@ -149,36 +163,107 @@ class TableSlave:
     # ------------------------------------------------------------ error report
     def report_error(self, message: str) -> None:
         """Log ``message`` with status error and put the slave in the failed state."""
+        if not self.failed:
+            self.first_error = message
         self.failed = True
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        self._log_safely(message, Fmi2Status.error)
+
+    def _log_safely(self, message: str, status) -> None:
+        try:
+            self.log(f"{self.instance_name}: {message}", status)
+        except Exception:   # logging must not be the exception that reaches the wrapper
+            pass
+
+    def _refuse(self, what: str) -> bool:
+        """Report and return True if ``what`` is not allowed in the current phase."""
+        if self._terminated:
+            self.report_error(f"{what} after fmi2Terminate refused")
+            return True
+        return False
+
+    @staticmethod
+    def _why(exc: BaseException) -> str:
+        return f"{type(exc).__name__}: {exc}"
 
     # ------------------------------------------------------------ FMI lifecycle
     def setup_experiment(self, start_time: float, stop_time: Optional[float] = None,
                          tolerance: Optional[float] = None):
-        self.time = float(start_time)
+        try:
+            if self._refuse("fmi2SetupExperiment"):
+                return
+            if self._initialized:
+                self.report_error("fmi2SetupExperiment after initialization refused")
+            elif not math.isfinite(start_time):
+                self.report_error(f"start time {start_time!r} is not finite")
+            else:
+                self.time = float(start_time)
+        except BaseException as exc:   # never let anything reach the C wrapper
+            self.report_error(f"setup experiment failed: {self._why(exc)}")
+
+    def enter_initialization_mode(self):
+        try:
+            if not self._refuse("fmi2EnterInitializationMode") and self._initialized:
+                self.report_error("fmi2EnterInitializationMode after initialization refused")
+        except BaseException as exc:
+            self.report_error(f"enter initialization failed: {self._why(exc)}")
 
     def exit_initialization_mode(self):
         try:
+            if self._refuse("fmi2ExitInitializationMode"):
+                return
+            if self._initialized:
+                self.report_error("fmi2ExitInitializationMode called twice")
+                return
+            if self.bundle_problem:
+                self.report_error(self.bundle_problem)
+                return
             problems = self._parameter_problems()
             if problems:
                 self.report_error("invalid parameters: " + "; ".join(problems))
                 return
-            self.initialize_model(self.parameter_values())
+            self._build_model()
             self._initialized = True
-        except Exception as exc:  # never let an exception reach the C wrapper
-            self.report_error(f"initialization failed: {type(exc).__name__}: {exc}")
+        except BaseException as exc:
+            self.report_error(f"initialization failed: {self._why(exc)}")
+
+    def _build_model(self) -> None:
+        self.initialize_model(self.parameter_values())
+        self._model_parameters = self.values[self._parameter_idx].copy()
+
+    def terminate(self):
+        try:
+            self._terminated = True
+        except BaseException:
+            pass
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            return self._do_step(current_time, step_size)
+        except BaseException as exc:
+            self.report_error(f"step at t={current_time} (h={step_size}) failed: {self._why(exc)}")
+            return False
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
         if self.failed:
-            self.report_error(f"do_step at t={current_time} refused: the slave is in the error state")
+            self._log_safely(f"do_step at t={current_time} refused: the instance is in the error "
+                             f"state since: {self.first_error}", Fmi2Status.error)
+            return False
+        if self._refuse("fmi2DoStep"):
             return False
         if not self._initialized:
             self.report_error("do_step called before exit_initialization_mode")
             return False
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            self.report_error(f"communication step size {step_size!r} is not a positive finite number")
+            return False
+        if not abs(current_time - self.time) <= 1e-9 * max(1.0, abs(self.time)):
+            self.report_error(f"do_step at t={current_time!r} refused: the last step ended at "
+                              f"t={self.time!r} (steps must follow each other; restore a state to go back)")
+            return False
         try:
             self.advance(current_time, step_size)
         except Exception as exc:
-            self.report_error(f"step at t={current_time} (h={step_size}) failed: {type(exc).__name__}: {exc}")
+            self.report_error(f"step at t={current_time} (h={step_size}) failed: {self._why(exc)}")
             return False
         if not self.step_results_finite():
             bad = [self.variable_table[i].name for i in np.flatnonzero(~np.isfinite(self.values))]
@@ -190,7 +275,10 @@ class TableSlave:
     # ------------------------------------------------------------- get / set
     def _check(self, mask: np.ndarray, vrs: np.ndarray, what: str) -> bool:
         if vrs.size and (vrs.min() < 0 or vrs.max() >= mask.size or not mask[vrs].all()):
-            self.report_error(f"{what} with invalid value references {vrs.tolist()}")
+            bad = [int(r) for r in vrs if not (0 <= r < mask.size and mask[r])]
+            verb, kind = what.split("_")
+            self.report_error(f"{what} with invalid value references {bad[:10]}: not {kind.capitalize()} "
+                              f"variables of this FMU that one can {verb} (0 .. {mask.size - 1})")
             return False
         return True
 
@@ -210,39 +298,75 @@ class TableSlave:
         return key
 
     def get_real(self, vrs):
-        cached, key = self._get_cache["Real"]
-        if type(vrs) is not list or vrs != cached:
-            key = self._get_key("Real", vrs)
-            if key is None:
-                return [math.nan] * len(vrs)
-        return self.values[key].tolist()
+        try:
+            cached, key = self._get_cache["Real"]
+            if type(vrs) is not list or vrs != cached:
+                key = self._get_key("Real", vrs)
+                if key is None:
+                    return [math.nan] * len(vrs)
+            return self.values[key].tolist()
+        except BaseException as exc:
+            self.report_error(f"get_real failed: {self._why(exc)}")
+            return [math.nan] * len(vrs)
 
     def get_integer(self, vrs):
-        cached, key = self._get_cache["Integer"]
-        if type(vrs) is not list or vrs != cached:
-            key = self._get_key("Integer", vrs)
-            if key is None:
-                return [0] * len(vrs)
-        return self.values[key].astype(int).tolist()
+        try:
+            cached, key = self._get_cache["Integer"]
+            if type(vrs) is not list or vrs != cached:
+                key = self._get_key("Integer", vrs)
+                if key is None:
+                    return [0] * len(vrs)
+            return [int(x) if math.isfinite(x) else 0 for x in self.values[key].tolist()]
+        except BaseException as exc:
+            self.report_error(f"get_integer failed: {self._why(exc)}")
+            return [0] * len(vrs)
 
     def get_boolean(self, vrs):
-        cached, key = self._get_cache["Boolean"]
-        if type(vrs) is not list or vrs != cached:
-            key = self._get_key("Boolean", vrs)
-            if key is None:
-                return [False] * len(vrs)
-        return self.values[key].astype(bool).tolist()      # nonzero -> True, as != 0.0
+        try:
+            cached, key = self._get_cache["Boolean"]
+            if type(vrs) is not list or vrs != cached:
+                key = self._get_key("Boolean", vrs)
+                if key is None:
+                    return [False] * len(vrs)
+            return self.values[key].astype(bool).tolist()      # nonzero -> True, as != 0.0
+        except BaseException as exc:
+            self.report_error(f"get_boolean failed: {self._why(exc)}")
+            return [False] * len(vrs)
+
+    def get_string(self, vrs):
+        try:
+            self.report_error(f"get_string with value references {list(vrs)[:10]}: this FMU has "
+                              "no String variables")
+            return [""] * len(vrs)
+        except BaseException:
+            return [""] * len(vrs)
+
+    def set_string(self, vrs, values):
+        try:
+            self.report_error(f"set_string with value references {list(vrs)[:10]}: this FMU has "
+                              "no String variables")
+        except BaseException:
+            pass
 
     def _store(self, type_name: str, vrs, values) -> None:
-        cached, key, lower, upper = self._set_cache[type_name]
+        if self._refuse(f"set_{type_name.lower()}"):
+            return
+        cached, key, lower, upper, fixed = self._set_cache[type_name]
         if type(vrs) is not list or vrs != cached:
             idx = np.asarray(vrs, dtype=int)
             if not self._check(self._settable[type_name], idx, f"set_{type_name.lower()}"):
                 return
             key, lower, upper = _index_key(idx), self._lower_finite[idx], self._upper_finite[idx]
+            fixed = bool(self._fixed[idx].any())
             if type(vrs) is list:
-                self._set_cache[type_name] = (list(vrs), key, lower, upper)
+                self._set_cache[type_name] = (list(vrs), key, lower, upper, fixed)
         x = np.asarray(values, dtype=float)
+        if fixed and self._initialized:
+            idx = np.asarray(vrs, dtype=int)
+            names = [self.variable_table[i].name for i in idx[self._fixed[idx]]]
+            self.report_error(f"fixed parameters {names} cannot change after initialization; "
+                              "kept their values")
+            return
         # fast path: all finite and within range, so no message and no saturation
         if x.shape == lower.shape and np.count_nonzero((lower <= x) & (x <= upper)) == x.size:
             self.values[key] = x
@@ -252,6 +376,9 @@ class TableSlave:
     def _store_checked(self, idx: np.ndarray, x: np.ndarray) -> None:
         """Store with the messages: non-finite values refused, parameters out of range
         reported, inputs saturated to their range (warned once per input)."""
+        if x.shape != idx.shape:
+            self.report_error(f"{x.size} values for {idx.size} value references")
+            return
         finite = np.isfinite(x)
         if not finite.all():
             names = [self.variable_table[i].name for i in idx[~finite]]
@@ -267,56 +394,109 @@ class TableSlave:
             else:  # inputs saturate to their declared range
                 if var.name not in self._warned_saturation:
                     self._warned_saturation.add(var.name)
-                    self.log(f"{self.instance_name}: input {var.name}={value} outside "
-                             f"[{var.min}, {var.max}], saturated", Fmi2Status.warning)
+                    self._log_safely(f"input {var.name}={value} outside [{var.min}, {var.max}], "
+                                     "saturated", Fmi2Status.warning)
         self.values[idx] = x
         inputs = idx[self._is_input[idx]]
         if inputs.size:
             self.values[inputs] = np.clip(self.values[inputs], self._lower[inputs], self._upper[inputs])
 
+    def _guarded_store(self, type_name, vrs, values):
+        try:
+            self._store(type_name, vrs, values)
+        except BaseException as exc:
+            self.report_error(f"set_{type_name.lower()} failed: {self._why(exc)}")
+
     def set_real(self, vrs, values):
-        self._store("Real", vrs, values)
+        self._guarded_store("Real", vrs, values)
 
     def set_integer(self, vrs, values):
-        self._store("Integer", vrs, values)
+        self._guarded_store("Integer", vrs, values)
 
     def set_boolean(self, vrs, values):
-        self._store("Boolean", vrs, np.array(values, dtype=bool).astype(float))
+        try:
+            values = np.array(values, dtype=bool).astype(float)
+        except BaseException as exc:
+            self.report_error(f"set_boolean failed: {self._why(exc)}")
+            return
+        self._guarded_store("Boolean", vrs, values)
 
-    def _parameter_problems(self) -> list:
+    def _parameter_problems(self, values: Optional[np.ndarray] = None) -> list:
+        values = self.values if values is None else values
         problems = []
-        for i, v in enumerate(self.variable_table):
-            if v.causality == "parameter":
-                if not math.isfinite(self.values[i]):
-                    problems.append(f"{v.name} is not finite")
-                elif not v.in_range(self.values[i]):
-                    problems.append(f"{v.name}={self.values[i]:g} outside [{v.min}, {v.max}]")
+        for i in self._parameter_idx.tolist():
+            v = self.variable_table[i]
+            if not math.isfinite(values[i]):
+                problems.append(f"{v.name} is not finite")
+            elif not v.in_range(values[i]):
+                problems.append(f"{v.name}={float(values[i])!r} outside [{v.min}, {v.max}]")
         return problems
 
     # ------------------------------------------------------------- FMU state
-    def _get_fmu_state(self) -> Dict[str, Any]:
-        try:
-            return {"values": self.values.copy(), "time": self.time, "failed": self.failed,
-                    "initialized": self._initialized,
-                    "model": copy.deepcopy(self.get_model_state())}
-        except Exception as exc:
-            self.report_error(f"get FMU state failed: {type(exc).__name__}: {exc}")
-            return {}
+    # The state object pythonfmu keeps between fmi2GetFMUstate and fmi2SetFMUstate is
+    # the serialized record itself (bytes): serializing it is the identity, and every
+    # restore, from memory or from a host's bytes, goes through the same parser.
+    @classmethod
+    def _identity(cls) -> bytes:
+        if "_state_identity" not in cls.__dict__:
+            cls._state_identity = fmu_state.fingerprint(cls.__name__, cls.variable_table)
+        return cls._state_identity
 
-    def _set_fmu_state(self, state: Dict[str, Any]):
+    def _get_fmu_state(self):
         try:
-            self.values[:] = state["values"]
-            self.time = state["time"]
-            self.failed = state["failed"]
-            self._initialized = state["initialized"]
-            self.set_model_state(copy.deepcopy(state["model"]))
-        except Exception as exc:
-            self.report_error(f"set FMU state failed: {type(exc).__name__}: {exc}")
+            flags = ((fmu_state.INITIALIZED if self._initialized else 0)
+                     | (fmu_state.FAILED if self.failed else 0)
+                     | (fmu_state.TERMINATED if self._terminated else 0))
+            model = self.get_model_state() if self._initialized else np.empty(0)
+            return fmu_state.encode(self._identity(), fmu_state.FmuState(
+                self.time, flags, self.values, np.asarray(model, dtype=float)))
+        except BaseException as exc:
+            self.report_error(f"get FMU state failed: {self._why(exc)}")
+            return b""
+
+    def _set_fmu_state(self, state):
+        try:
+            self._restore(fmu_state.decode(state, self._identity(), len(self.values)))
+        except fmu_state.StateError as exc:
+            self.report_error(f"FMU state refused: {exc}")
+        except BaseException as exc:
+            self.report_error(f"FMU state refused: {self._why(exc)}")
+
+    def _restore(self, s: fmu_state.FmuState) -> None:
+        if s.flags & fmu_state.FAILED:
+            raise fmu_state.StateError("the state was taken after an error")
+        if not np.isfinite(s.values).all():
+            bad = [self.variable_table[i].name for i in np.flatnonzero(~np.isfinite(s.values))]
+            raise fmu_state.StateError(f"non-finite values for {bad[:10]}")
+        problems = self._parameter_problems(s.values)
+        if problems:
+            raise fmu_state.StateError("invalid parameters: " + "; ".join(problems))
+        keep = self.values.copy(), self.time, self._initialized, self._model_parameters
+        try:
+            self.values[:] = s.values
+            self.time = s.time
+            initialized = bool(s.flags & fmu_state.INITIALIZED)
+            if initialized:
+                # the model simulates with the state's parameters, not the ones it was built with
+                params = s.values[self._parameter_idx]
+                if self._model_parameters is None or not np.array_equal(params, self._model_parameters):
+                    self._build_model()
+                    self.values[:] = s.values
+                self.set_model_state(s.model)
+            self._initialized = initialized
+            self._terminated = bool(s.flags & fmu_state.TERMINATED)
+            self.failed, self.first_error = False, ""   # FMI: restoring a state recovers from an error
+        except BaseException:
+            self.values[:], self.time, self._initialized, self._model_parameters = keep
+            raise
 
     @staticmethod
-    def _fmu_state_to_bytes(state: Dict[str, Any]) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    def _fmu_state_to_bytes(state) -> bytes:
+        return state if isinstance(state, bytes) else b""
 
     @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> Dict[str, Any]:
-        return pickle.loads(state)
+    def _fmu_state_from_bytes(state) -> bytes:
+        try:
+            return bytes(state)
+        except BaseException:
+            return b""

@@ -8,11 +8,10 @@ over the interval. The state is a small tuple that can be saved and restored exa
 from __future__ import annotations
 
 import math
-import pickle
 
 import numpy as np
 
-from .model import I_ED, I_EI, I_LU, N_Q, CraneModel
+from .model import I_ED, I_EI, I_LU, N_Q, N_X, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
 from .substep import choose_sub_step, warn_if_tiny
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
@@ -239,11 +238,36 @@ class CraneSimulator:
         self.inputs = np.array(u, dtype=float)
         self._out = None
 
+    def state_vector(self) -> np.ndarray:
+        """The state as float64 numbers: t, tipped, sub-step, x, inputs."""
+        return np.concatenate(([self.t, float(self.tipped), self.sub_step], self.x, self.inputs))
+
+    def set_state_vector(self, v) -> None:
+        """Restore :meth:`state_vector`; ``ValueError`` naming what does not fit."""
+        v = np.asarray(v, dtype=float)
+        n = 3 + N_X + len(self.inputs)
+        if v.shape != (n,):
+            raise ValueError(f"crane state has {v.size} numbers, expected {n}")
+        if not np.isfinite(v).all():
+            raise ValueError("crane state holds non-finite numbers")
+        if v[1] not in (0.0, 1.0):
+            raise ValueError(f"crane state: tipped flag {float(v[1])!r} is neither 0 nor 1")
+        # the sub-step follows from the parameters: a state of the same crane has the same
+        own = getattr(self, "sub_step", None)
+        if own is not None and abs(v[2] - own) > 1e-12 * own:
+            raise ValueError(f"crane state: sub-step {float(v[2])!r} s, these parameters give {own!r} s")
+        if not 0.0 < v[2] <= self.model.par["solver.max_step"]:
+            raise ValueError(f"crane state: sub-step {float(v[2])!r} s outside (0, solver.max_step]")
+        self.set_state((v[0], v[3:3 + N_X], bool(v[1]), v[3 + N_X:], float(v[2])))
+
     def serialize(self) -> bytes:
-        return pickle.dumps(self.get_state(), protocol=4)
+        """:meth:`state_vector` as little-endian float64 bytes (parsed back, never unpickled)."""
+        return self.state_vector().astype("<f8").tobytes()
 
     def deserialize(self, data: bytes) -> None:
-        self.set_state(pickle.loads(data))
+        if len(data) % 8:
+            raise ValueError(f"crane state of {len(data)} bytes is not a whole number of float64")
+        self.set_state_vector(np.frombuffer(data, dtype="<f8"))
 
 
 _TIPPED = [s.name for s in OUTPUTS].index("stability.tipped")

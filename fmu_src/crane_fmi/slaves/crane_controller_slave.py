@@ -7,21 +7,42 @@ import sys as _sys
 # extracted FMUs).  pythonfmu is exempt: it is imported completely.
 # (pythonfmu may re-run this file in a cached module whose __file__ is gone: the
 # C wrapper puts the current resources folder first on sys.path.)
-_HERE = next((d for d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__)))
-              if _os.path.isfile(_os.path.join(d, _os.path.basename(__file__)))), "")
-_BUNDLED = {n for n in (_os.listdir(_HERE) if _HERE else ()) if n != "pythonfmu"
-            and _os.path.isfile(_os.path.join(_HERE, n, "__init__.py"))}
-for _key in [k for k in _sys.modules if k.split(".")[0] in _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}]:
-    _file = getattr(_sys.modules[_key], "__file__", None) or ""
+# Plain loops, no comprehensions: pythonfmu may run this code with separate global and
+# local namespaces, and a comprehension would read the globals of an earlier run.
+_HERE = ""
+for _d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__))):
+    if _os.path.isfile(_os.path.join(_d, _os.path.basename(__file__))):
+        _HERE = _d
+        break
+_BUNDLED = set()
+for _n in (_os.listdir(_HERE) if _HERE else ()):
+    if _n != "pythonfmu" and _os.path.isfile(_os.path.join(_HERE, _n, "__init__.py")):
+        _BUNDLED.add(_n)
+_PROJECT = _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}
+for _key in list(_sys.modules):
+    if _key.split(".")[0] not in _PROJECT:
+        continue
+    _file = getattr(_sys.modules[_key], "__file__", None) or ""  # namespace packages: none
     if not _os.path.exists(_file) or (_key.split(".")[0] in _BUNDLED and not _file.startswith(_HERE + _os.sep)):
         del _sys.modules[_key]
 
+import numpy as np
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from crane_fmi.slave_base import TableSlave
 from crane_fmi.tables.crane_controller import PROFILE_POINTS, PROFILE_UNITS, TABLE
 from crane_parts.crane_controller import CraneController as CraneControllerModel
 from crane_parts.crane_controller import CraneControllerParameters, Profile
+
+# Inside an FMU (pythonfmu wrote slavemodule.txt beside this file) the code must be the
+# bundled copy: a missing bundle must not silently run a package installed on the host.
+# (Refused at initialization: an exception here would crash the host in pythonfmu.)
+_FOREIGN = ""
+if _HERE and _os.path.isfile(_os.path.join(_HERE, "slavemodule.txt")):
+    for _name in ('crane_fmi.slave_base', 'crane_parts.crane_controller'):
+        _file = _os.path.abspath(_sys.modules[_name].__file__)
+        if not _file.startswith(_HERE + _os.sep):
+            _FOREIGN = f"{_name} is not bundled in this FMU ({_HERE}); refusing the copy at {_file}"
 
 _OUTPUTS = ["hoist.speed_cmd", "luff.speed_cmd", "slew.speed_cmd", "telescope.speed_cmd",
             "valve.command", "limiter.active", "limiter.factor", "limiter.min_support_fraction",
@@ -32,6 +53,7 @@ class CraneController(TableSlave, Fmi2Slave):
     """Operator command profiles, luff-angle PI, slew-speed control and load-moment limiter."""
 
     variable_table = TABLE
+    bundle_problem = _FOREIGN
     default_experiment_values = (0.0, 20.0, 1e-2)
 
     def initialize_model(self, p):
@@ -70,4 +92,9 @@ class CraneController(TableSlave, Fmi2Slave):
         return self.state
 
     def set_model_state(self, state):
-        self.state = state
+        if state.shape != self.state.shape:
+            raise ValueError(f"model state has {state.size} numbers, expected {self.state.size}")
+        # the filtered support fraction (last) is NaN until the limiter first trips
+        if not (np.isfinite(state[:-1]).all() and not np.isinf(state[-1])):
+            raise ValueError("model state holds non-finite numbers")
+        self.state = state.copy()

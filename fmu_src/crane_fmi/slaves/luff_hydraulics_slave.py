@@ -7,15 +7,26 @@ import sys as _sys
 # extracted FMUs).  pythonfmu is exempt: it is imported completely.
 # (pythonfmu may re-run this file in a cached module whose __file__ is gone: the
 # C wrapper puts the current resources folder first on sys.path.)
-_HERE = next((d for d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__)))
-              if _os.path.isfile(_os.path.join(d, _os.path.basename(__file__)))), "")
-_BUNDLED = {n for n in (_os.listdir(_HERE) if _HERE else ()) if n != "pythonfmu"
-            and _os.path.isfile(_os.path.join(_HERE, n, "__init__.py"))}
-for _key in [k for k in _sys.modules if k.split(".")[0] in _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}]:
-    _file = getattr(_sys.modules[_key], "__file__", None) or ""
+# Plain loops, no comprehensions: pythonfmu may run this code with separate global and
+# local namespaces, and a comprehension would read the globals of an earlier run.
+_HERE = ""
+for _d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__))):
+    if _os.path.isfile(_os.path.join(_d, _os.path.basename(__file__))):
+        _HERE = _d
+        break
+_BUNDLED = set()
+for _n in (_os.listdir(_HERE) if _HERE else ()):
+    if _n != "pythonfmu" and _os.path.isfile(_os.path.join(_HERE, _n, "__init__.py")):
+        _BUNDLED.add(_n)
+_PROJECT = _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}
+for _key in list(_sys.modules):
+    if _key.split(".")[0] not in _PROJECT:
+        continue
+    _file = getattr(_sys.modules[_key], "__file__", None) or ""  # namespace packages: none
     if not _os.path.exists(_file) or (_key.split(".")[0] in _BUNDLED and not _file.startswith(_HERE + _os.sep)):
         del _sys.modules[_key]
 
+import numpy as np
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from crane_fmi.slave_base import TableSlave
@@ -23,11 +34,22 @@ from crane_fmi.tables.luff_hydraulics import PARAMETERS, TABLE
 from crane_parts.luff_hydraulics import LuffHydraulics as LuffHydraulicsModel
 from crane_parts.luff_hydraulics import LuffHydraulicsParameters
 
+# Inside an FMU (pythonfmu wrote slavemodule.txt beside this file) the code must be the
+# bundled copy: a missing bundle must not silently run a package installed on the host.
+# (Refused at initialization: an exception here would crash the host in pythonfmu.)
+_FOREIGN = ""
+if _HERE and _os.path.isfile(_os.path.join(_HERE, "slavemodule.txt")):
+    for _name in ('crane_fmi.slave_base', 'crane_parts.luff_hydraulics'):
+        _file = _os.path.abspath(_sys.modules[_name].__file__)
+        if not _file.startswith(_HERE + _os.sep):
+            _FOREIGN = f"{_name} is not bundled in this FMU ({_HERE}); refusing the copy at {_file}"
+
 
 class LuffHydraulics(TableSlave, Fmi2Slave):
     """Luffing cylinder with proportional 4/3 valve, chamber pressure dynamics and load holding."""
 
     variable_table = TABLE
+    bundle_problem = _FOREIGN
     default_experiment_values = (0.0, 10.0, 1e-3)
 
     def initialize_model(self, parameters):
@@ -54,4 +76,8 @@ class LuffHydraulics(TableSlave, Fmi2Slave):
         return self.state
 
     def set_model_state(self, state):
-        self.state = state
+        if state.shape != self.state.shape:
+            raise ValueError(f"model state has {state.size} numbers, expected {self.state.size}")
+        if not np.isfinite(state).all():
+            raise ValueError("model state holds non-finite numbers")
+        self.state = state.copy()

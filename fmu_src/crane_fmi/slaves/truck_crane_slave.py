@@ -9,11 +9,21 @@ import sys as _sys
 # has no __init__.py).
 # (pythonfmu may re-run this file in a cached module whose __file__ is gone: the
 # C wrapper puts the current resources folder first on sys.path.)
-_HERE = next((d for d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__)))
-              if _os.path.isfile(_os.path.join(d, _os.path.basename(__file__)))), "")
-_BUNDLED = {n for n in (_os.listdir(_HERE) if _HERE else ()) if n != "pythonfmu"
-            and _os.path.isdir(_os.path.join(_HERE, n)) and not n.startswith((".", "_"))}
-for _key in [k for k in _sys.modules if k.split(".")[0] in _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}]:
+# Plain loops, no comprehensions: pythonfmu may run this code with separate global and
+# local namespaces, and a comprehension would read the globals of an earlier run.
+_HERE = ""
+for _d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__))):
+    if _os.path.isfile(_os.path.join(_d, _os.path.basename(__file__))):
+        _HERE = _d
+        break
+_BUNDLED = set()
+for _n in (_os.listdir(_HERE) if _HERE else ()):
+    if _n != "pythonfmu" and _os.path.isdir(_os.path.join(_HERE, _n)) and not _n.startswith((".", "_")):
+        _BUNDLED.add(_n)
+_PROJECT = _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}
+for _key in list(_sys.modules):
+    if _key.split(".")[0] not in _PROJECT:
+        continue
     _file = getattr(_sys.modules[_key], "__file__", None) or ""  # namespace packages: none
     if not _os.path.exists(_file) or (_key.split(".")[0] in _BUNDLED and not _file.startswith(_HERE + _os.sep)):
         del _sys.modules[_key]
@@ -27,11 +37,22 @@ from truck_crane.parameters import ParameterError, resolve_parameters
 from truck_crane.signals import INPUT_INDEX
 from truck_crane.simulator import CraneSimulator
 
+# Inside an FMU (pythonfmu wrote slavemodule.txt beside this file) the code must be the
+# bundled copy: a missing bundle must not silently run a package installed on the host.
+# (Refused at initialization: an exception here would crash the host in pythonfmu.)
+_FOREIGN = ""
+if _HERE and _os.path.isfile(_os.path.join(_HERE, "slavemodule.txt")):
+    for _name in ('crane_fmi.slave_base', 'truck_crane.simulator'):
+        _file = _os.path.abspath(_sys.modules[_name].__file__)
+        if not _file.startswith(_HERE + _os.sep):
+            _FOREIGN = f"{_name} is not bundled in this FMU ({_HERE}); refusing the copy at {_file}"
+
 
 class TruckCrane(TableSlave, Fmi2Slave):
     """18-coordinate truck-crane dynamics (Mijailovic), AD-16 parameters, drives, rope, supports."""
 
     variable_table = TABLE
+    bundle_problem = _FOREIGN
     default_experiment_values = DEFAULT_EXPERIMENT
 
     # __init__ stays the mixin's (cheap: pythonfmu instantiates the class at build
@@ -44,11 +65,12 @@ class TruckCrane(TableSlave, Fmi2Slave):
         # (parameter name, value and allowed range, including the ranges that
         # depend on other parameters); the mixin's own range check then passes.
         try:
-            resolve_parameters(self.parameter_values())
+            if not (self.failed or self._initialized or self._terminated):
+                resolve_parameters(self.parameter_values())
         except ParameterError as exc:
             self.report_error(str(exc))
             return
-        except Exception as exc:  # never let an exception reach the C wrapper
+        except BaseException as exc:  # never let anything reach the C wrapper
             self.report_error(f"parameter check failed: {type(exc).__name__}: {exc}")
             return
         super().exit_initialization_mode()
@@ -82,15 +104,7 @@ class TruckCrane(TableSlave, Fmi2Slave):
 
     # ------------------------------------------------------------ FMU state
     def get_model_state(self):
-        return None if self.simulator is None else self.simulator.get_state()
+        return self.simulator.state_vector()
 
     def set_model_state(self, state):
-        if state is None:
-            self.simulator = None
-            return
-        if self.simulator is None:  # a fresh instance restoring a serialized state:
-            # build and initialize from the restored parameters (initialize also sets
-            # what the state tuple does not carry, e.g. the RK4 sub-step), then overwrite
-            self.simulator = self._new_simulator(self.parameter_values())
-            self.simulator.initialize(self.time)
-        self.simulator.set_state(state)
+        self.simulator.set_state_vector(state)
