@@ -1,4 +1,4 @@
 """``python -m crane_cosim``: the truck-crane command line."""
-from .cli import main
+from .console import main
 
-raise SystemExit(main())
+main()

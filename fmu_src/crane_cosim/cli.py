@@ -15,14 +15,17 @@ from pathlib import Path
 from truck_crane import scenarios
 from truck_crane.api import result_dtype, run_scenario
 from truck_crane.parameters import ParameterError, resolve_parameters
+from truck_crane.simulator import SimulationError
+from truck_crane.statics import EquilibriumError
 
 from . import animate as animate_module
 from . import build as build_module
 from . import chart as chart_module
 from . import sweep as sweep_module
-from .fmu_run import ensure_fmu, run_scenario_fmu
+from .fmu_run import FmuRunError, ensure_fmu, run_scenario_fmu
+from .interrupts import DeferredInterrupt
 from .plots import plot_result
-from .results_csv import CsvWriter, output_units, read_csv
+from .results_csv import CsvWriteError, CsvWriter, output_units, read_csv
 from .scenario_files import ScenarioFileError, load_scenario
 from .summary import summarize
 from .sweep import SweepError
@@ -144,18 +147,31 @@ def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True, ve
     if engine == "fmu":
         resolve_parameters(scenario.parameters)           # one-line ParameterError before the build
         fmu = ensure_fmu(fmu, log=lambda m: print(m, file=sys.stderr), verbose=verbose)
-    with CsvWriter(csv_path, names, output_units()) as writer:
+    with CsvWriter(csv_path, names, output_units()) as writer, DeferredInterrupt() as interrupt:
         bar = _progress(n, scenario.name, progress)
+
+        def on_row(row):                 # a whole row written, then Ctrl-C may end the run
+            writer.write(row)
+            interrupt.check()
+
         try:
             if engine == "fmu":
-                result = run_scenario_fmu(scenario, fmu, on_row=writer.write, progress=bar)
+                result = run_scenario_fmu(scenario, fmu, on_row=writer.write, progress=bar,
+                                          interrupt=interrupt)
             else:
-                result = run_scenario(scenario, on_row=writer.write, progress=lambda total: bar)
+                result = run_scenario(scenario, on_row=on_row, progress=lambda total: bar)
         except KeyboardInterrupt:
-            bar.close()
+            interrupt.pending = False
             raise _Interrupted(csv_path, writer.rows) from None
-        bar.close()
+        except (FmuRunError, SimulationError, EquilibriumError) as exc:
+            raise RunFailed(f"{exc} ({writer.rows} rows written to {csv_path})") from None
+        finally:
+            bar.close()
     return result, csv_path
+
+
+class RunFailed(Exception):
+    """A run that did not reach its stop time: one line, exit status 1."""
 
 
 class _Interrupted(Exception):
@@ -267,6 +283,12 @@ def main(argv=None) -> int:
             chart_module.ChartError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except (RunFailed, CsvWriteError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:            # disk full, file size limit, permissions: one line
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except _Interrupted as exc:
         print(f"interrupted: {exc}", file=sys.stderr)
         return 130

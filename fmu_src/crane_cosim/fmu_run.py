@@ -26,7 +26,7 @@ from truck_crane.parameters import PARAMETERS, resolve_parameters
 from truck_crane.signals import INPUTS, OUTPUTS
 
 __all__ = ["ROOT", "default_fmu_path", "fmu_is_stale", "ensure_fmu", "input_table",
-           "run_scenario_fmu", "CraneFmu"]
+           "run_scenario_fmu", "CraneFmu", "FmuRunError", "check_reached_stop"]
 
 ROOT = Path(__file__).resolve().parents[2]          # repository (editable install)
 PACKAGES_DIR = Path(__file__).resolve().parents[1]   # fmu_src/ or site-packages/
@@ -36,6 +36,24 @@ OUT_NAMES = [s.name for s in OUTPUTS]
 
 
 PROJECT_PACKAGES = ("truck_crane", "crane_fmi", "crane_parts")
+
+
+class FmuRunError(RuntimeError):
+    """An FMU run that did not reach its stop time (the message is the FMU's own)."""
+
+
+def check_reached_stop(times, stop_time, messages=(), what="the FMU") -> None:
+    """Raise :class:`FmuRunError` unless the last of ``times`` is ``stop_time``.
+
+    ``fmpy.simulate_fmu`` returns the rows up to a refused step without an error (an
+    FMU that discards a step with terminated = true ends the loop), so every caller
+    checks this.  ``messages``: the FMU's error messages, the first is quoted.
+    """
+    last = float(times[-1]) if len(times) else math.nan
+    if len(times) and math.isclose(last, stop_time, rel_tol=1e-9, abs_tol=1e-9):
+        return
+    cause = next(iter(messages), "no message from the FMU")
+    raise FmuRunError(f"{what} stopped at t = {last:g} s of {stop_time:g} s: {cause}")
 
 
 @contextlib.contextmanager
@@ -147,8 +165,10 @@ class CraneFmu:
         self._dir = extract(self.fmu_path)
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.messages = []          # (status, text) the FMU logged since the last reset
+        self._callbacks = _callbacks(self.messages)
         with project_modules_kept():
-            self.slave.instantiate()
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         self.runs = 0
         self._fresh = True
         self._real_out = [self.vr[s.name] for s in OUTPUTS if s.type == "Real"]
@@ -157,8 +177,13 @@ class CraneFmu:
                                  + [i for i, s in enumerate(OUTPUTS) if s.type == "Boolean"])
         atexit.register(self.close)
 
+    def errors(self) -> list:
+        """Messages the FMU logged with status error or worse since the last reset."""
+        return [text for status, text in self.messages if status >= 3]
+
     def reset(self):
         """fmi2Reset unless the instance is fresh."""
+        self.messages.clear()
         if not self._fresh:
             with project_modules_kept():
                 self.slave.reset()
@@ -183,7 +208,7 @@ class CraneFmu:
         values = list(self.slave.getReal(self._real_out)) + [float(b) for b in self.slave.getBoolean(self._bool_out)]
         return np.asarray(values, dtype=float)[self._order]
 
-    def simulate(self, scenario, on_row=None, progress=None) -> np.ndarray:
+    def simulate(self, scenario, on_row=None, progress=None, interrupt=None) -> np.ndarray:
         """:func:`run_scenario_fmu` on this instance."""
         from fmpy import simulate_fmu
 
@@ -192,26 +217,36 @@ class CraneFmu:
         n = int(round(scenario.duration / h))
         start = start_values(scenario.parameters)
         seen = [0]
+        last_time = [-math.inf]
+
+        def emit_rows(recorder):
+            for row in recorder.rows[seen[0]:]:
+                if row[0] > last_time[0]:       # fmpy repeats the last time after a refused step
+                    last_time[0] = row[0]
+                    if on_row is not None:
+                        on_row(_reorder(row, recorder))
+            seen[0] = len(recorder.rows)
 
         def step_finished(time, recorder):
-            if on_row is not None:
-                for row in recorder.rows[seen[0]:]:
-                    on_row(_reorder(row, recorder))
-                seen[0] = len(recorder.rows)
+            emit_rows(recorder)
             if progress is not None:
                 progress.update(1)
-            return True
+            return not (interrupt is not None and interrupt.pending)   # stop between steps
 
         result = simulate_fmu(self.fmu_path, model_description=self.md, fmu_instance=self.slave,
                               start_time=0.0, stop_time=n * h, output_interval=h, step_size=h,
                               start_values=start, input=input_table(scenario), output=OUT_NAMES,
-                              step_finished=step_finished if (on_row or progress) else None,
-                              terminate=True)
+                              step_finished=step_finished, terminate=True)
+        keep = np.concatenate(([True], np.diff(result["time"]) > 0)) if len(result) else []
+        result = result[keep]
         out = np.empty(len(result), dtype=result_dtype())
         for name in out.dtype.names:
             out[name] = result[name].astype(float)
         if on_row is not None and seen[0] == 0 and len(out):      # no steps taken
             on_row(list(out.view(float).reshape(len(out), -1)[0]))
+        if interrupt is not None:
+            interrupt.check()
+        check_reached_stop(out["time"], n * h, self.errors(), what=f"the TruckCrane FMU ({scenario.name})")
         return out
 
     def close(self):
@@ -231,7 +266,22 @@ def _reorder(row, recorder):
     return [float(row[0])] + [float(row[index[n]]) for n in OUT_NAMES]
 
 
-def run_scenario_fmu(scenario, fmu_path, on_row=None, progress=None) -> np.ndarray:
+def _callbacks(messages):
+    """fmi2CallbackFunctions whose logger appends (status, text) to ``messages``."""
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(
+        lambda env, name, status, category, text: messages.append(
+            (status, text.decode("utf-8", "replace") if text else "")))
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb
+
+
+def run_scenario_fmu(scenario, fmu_path, on_row=None, progress=None, interrupt=None) -> np.ndarray:
     """Simulate ``scenario`` through the TruckCrane FMU with fmpy.simulate_fmu.
 
     Parameters
@@ -242,6 +292,13 @@ def run_scenario_fmu(scenario, fmu_path, on_row=None, progress=None) -> np.ndarr
         Called with each output row (time first, then OUTPUTS order) as it is recorded.
     progress : tqdm-like, optional
         ``update(1)`` per communication step.
+    interrupt : crane_cosim.interrupts.DeferredInterrupt, optional
+        Checked after every step: a pending Ctrl-C ends the run between steps.
+
+    Raises
+    ------
+    FmuRunError
+        The run ended before the stop time (the FMU refused a parameter or a step).
 
     Returns
     -------
@@ -252,6 +309,6 @@ def run_scenario_fmu(scenario, fmu_path, on_row=None, progress=None) -> np.ndarr
         raise ValueError("output_interval must be positive")
     fmu = CraneFmu(fmu_path, name=scenario.name)
     try:
-        return fmu.simulate(scenario, on_row=on_row, progress=progress)
+        return fmu.simulate(scenario, on_row=on_row, progress=progress, interrupt=interrupt)
     finally:
         fmu.close()

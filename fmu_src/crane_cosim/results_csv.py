@@ -1,7 +1,9 @@
 """Result CSV files: one header line of variable names, one row per output time.
 
-Rows are written as they are computed and flushed, so an interrupted run leaves a
-valid, truncated file.  Numbers are written with 17 significant digits: reading a
+Rows are written as they are computed, each flushed as a whole line, so an
+interrupted run leaves a valid, truncated file; a write that fails (disk full, file
+size limit) is cut back to the last whole row and raised as :class:`CsvWriteError`.
+Numbers are written with 17 significant digits: reading a
 file back gives the computed values exactly.  Booleans are 0/1.
 
 Units: next to ``NAME.csv`` the writer puts ``NAME.units.json``, a JSON object
@@ -18,11 +20,13 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CsvWriter", "read_csv", "units_path", "write_units", "read_units", "output_units"]
+__all__ = ["CsvWriter", "CsvWriteError", "read_csv", "units_path", "write_units", "read_units", "output_units"]
 
 
 def units_path(csv_path) -> Path:
@@ -53,6 +57,18 @@ def output_units() -> dict:
     from truck_crane.signals import OUTPUTS
     return {"time": ("s", "Simulation time"), **{s.name: (s.unit, s.description) for s in OUTPUTS}}
 
+# A file-size limit (ulimit -f) kills the process with SIGXFSZ by default; ignored, the
+# write fails with EFBIG instead and is reported like a full disk.
+if hasattr(signal, "SIGXFSZ"):
+    try:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    except ValueError:          # not the main thread: keep the default
+        pass
+
+
+class CsvWriteError(OSError):
+    """Writing a result file failed; the file holds every whole row written before."""
+
 
 class CsvWriter:
     """Incremental CSV writer (context manager).
@@ -72,16 +88,40 @@ class CsvWriter:
             write_units(self.path, {n: units.get(n, ("", "")) for n in self.names})
         self.rows = 0
         self._file = open(self.path, "w", newline="")
-        self._file.write(",".join(self.names) + "\n")
-        self._file.flush()
+        self._good = 0              # bytes of whole lines known to be on disk
+        self._put(",".join(self.names) + "\n", "the header")
+
+    def _put(self, line: str, what: str) -> None:
+        try:
+            self._file.write(line)
+            self._file.flush()
+        except OSError as exc:
+            self._cut_back()
+            raise CsvWriteError(exc.errno, f"writing {self.path} failed at {what} "
+                                f"({exc.strerror or exc}); it keeps the {self.rows} whole rows before") from None
+        self._good += len(line.encode())
+
+    def _cut_back(self) -> None:
+        """Drop a partly written line (what the failed flush left behind)."""
+        try:
+            fd = os.dup(self._file.fileno())
+        except OSError:
+            fd = None
+        try:
+            self._file.close()                 # its buffer may fail again: ignored
+        except OSError:
+            pass
+        if fd is not None:
+            try:
+                os.ftruncate(fd, self._good)
+            finally:
+                os.close(fd)
 
     def write(self, row) -> None:
-        """Append one row (a sequence of numbers in column order)."""
+        """Append one row (a sequence of numbers in column order), flushed whole."""
         line = ",".join(f"{float(x):.17g}" for x in row) + "\n"
-        self._file.write(line)          # one whole line at a time
+        self._put(line, f"row {self.rows + 1}")
         self.rows += 1
-        if self.rows % 50 == 0:
-            self._file.flush()
 
     def write_array(self, result: np.ndarray) -> None:
         for row in np.column_stack([result[n].astype(float) for n in self.names]):
@@ -89,7 +129,10 @@ class CsvWriter:
 
     def close(self) -> None:
         if not self._file.closed:
-            self._file.close()
+            try:
+                self._file.close()
+            except OSError:
+                self._cut_back()
 
     def __enter__(self):
         return self

@@ -34,9 +34,12 @@ Grid TOML::
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 import tomllib
 from pathlib import Path
@@ -49,7 +52,8 @@ from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameter
 from truck_crane.scenarios import HOIST_SPEED, HOIST_START
 from truck_crane.statics import EquilibriumError
 
-from .fmu_run import CraneFmu, ensure_fmu
+from .fmu_run import CraneFmu, FmuRunError, ensure_fmu
+from .interrupts import DeferredInterrupt
 from .plots import plot_sweep
 from .results_csv import CsvWriter
 
@@ -72,6 +76,15 @@ STEP = 0.01
 
 class SweepError(ValueError):
     """A malformed grid (file or options): one-line message."""
+
+
+class SweepStopped(Exception):
+    """The sweep ended early (Ctrl-C, or a case the FMU could not run): ``rows`` are
+    the finished cases, in case order, ``cause`` the exception that stopped it."""
+
+    def __init__(self, rows, total, cause):
+        super().__init__(str(cause))
+        self.rows, self.total, self.cause = rows, total, cause
 
 
 # ------------------------------------------------------------------------ grid
@@ -152,7 +165,14 @@ def dynamic_lift(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SP
         t = k * h
         cmd = float(np.interp(t, (0.0, HOIST_START, ramp_end), (0.0, 0.0, hoist_speed)))
         s.setReal([vr_cmd], [cmd])
-        s.doStep(t, (k + 1) * h - t)
+        try:
+            s.doStep(t, (k + 1) * h - t)
+        except FMICallException:
+            errors = fmu.errors()
+            if any("tipped over" in m for m in errors):
+                raise                       # a result: the crane tipped during the lift
+            raise FmuRunError(f"case {params}: the TruckCrane FMU stopped at t = {t:g} s of "
+                              f"{n * h:g} s: {next(iter(errors), 'no message from the FMU')}") from None
         smin = min(smin, s.getReal([vr_min])[0])
         lifted = lifted or any(s.getBoolean(vr_lifted))
         if math.isnan(clear_at) and not s.getBoolean(vr_ground)[0]:
@@ -214,44 +234,78 @@ def run_sweep(cases, fmu_path, scheduler=None, n_workers=None, serial=False, pro
     fmu_path = str(fmu_path)
     bar = tqdm(total=len(cases), desc="sweep", unit="case", delay=1.0, disable=not progress,
                file=sys.stderr, leave=False)
+    rows = [None] * len(cases)
     try:
-        if serial:
-            rows = []
-            for case in cases:
-                rows.append(evaluate_case(case, fmu_path, lift_duration, hoist_speed))
-                bar.update(1)
-            if info is not None:
-                info.append(worker_info())
-        else:
-            rows = _run_dask(cases, fmu_path, scheduler, n_workers, bar, lift_duration, hoist_speed, info)
+        with DeferredInterrupt() as interrupt:
+            if serial:
+                for i, case in enumerate(cases):
+                    rows[i] = evaluate_case(case, fmu_path, lift_duration, hoist_speed)
+                    bar.update(1)
+                    interrupt.check()                 # between cases
+                if info is not None:
+                    info.append(worker_info())
+            else:
+                _run_dask(cases, rows, fmu_path, scheduler, n_workers, bar, lift_duration, hoist_speed,
+                          info, interrupt)
+    except (KeyboardInterrupt, FmuRunError) as exc:
+        done = [dict(case, **row) for case, row in zip(cases, rows) if row is not None]
+        raise SweepStopped(done, len(cases), exc) from None
     finally:
         bar.close()
     return [dict(case, **row) for case, row in zip(cases, rows)]
 
 
-def _run_dask(cases, fmu_path, scheduler, n_workers, bar, lift_duration, hoist_speed, info):
-    from dask.distributed import Client, LocalCluster, as_completed
+def _run_dask(cases, rows, fmu_path, scheduler, n_workers, bar, lift_duration, hoist_speed, info,
+              interrupt):
+    from dask.distributed import Client, LocalCluster, wait
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=n_workers or os.cpu_count(), threads_per_worker=1,
-                               processes=True, dashboard_address=None)
+        # the workers start with SIGINT ignored (inherited through exec), so a Ctrl-C
+        # stops only this process, which ends between cases and closes the cluster.
+        # (A Ctrl-C during the few seconds of the start itself is ignored as well.)
+        in_main = threading.current_thread() is threading.main_thread()
+        if in_main:
+            handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # workers stopped while they run a case log tracebacks of it: errors only
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
+        try:
+            cluster = LocalCluster(n_workers=n_workers or os.cpu_count(), threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+        except Exception:
+            if interrupt.pending:       # a worker stopped by the same Ctrl-C
+                raise KeyboardInterrupt from None
+            raise
+        finally:
+            if in_main:
+                signal.signal(signal.SIGINT, handler)
     client = Client(cluster if cluster is not None else scheduler)
     try:
         futures = client.map(evaluate_case, cases, fmu_path=fmu_path, lift_duration=lift_duration,
                              hoist_speed=hoist_speed, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
-        rows = [None] * len(cases)
-        for future in as_completed(futures):
-            rows[index[future.key]] = future.result()
-            bar.update(1)
+        pending = set(futures)
+        while pending:         # waits of 0.2 s: a Ctrl-C is seen even while no case finishes
+            try:
+                done, pending = wait(pending, timeout=0.2, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = ()
+            interrupt.check()
+            for future in done:
+                try:
+                    rows[index[future.key]] = future.result()
+                except Exception:
+                    interrupt.check()       # a worker lost to the same Ctrl-C
+                    raise
+                bar.update(1)
         if info is not None:
             info.extend(client.run(worker_info).values())
-        return rows
     finally:
-        client.close()
+        if interrupt.pending:       # workers killed on the way out: no warnings about it
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        client.close(timeout=10)
         if cluster is not None:
-            cluster.close()
+            cluster.close(timeout=10)
 
 
 def table_array(rows: list[dict]) -> np.ndarray:
@@ -348,10 +402,20 @@ def main_sweep(args) -> int:
         raise SweepError("--lift-duration must be positive")
     fmu = ensure_fmu(args.fmu, log=lambda m: print(m, file=sys.stderr))
     t0 = time.perf_counter()
-    rows = run_sweep(cases, fmu, scheduler=args.scheduler, n_workers=args.workers, serial=args.serial,
-                     progress=not args.no_progress, lift_duration=duration, hoist_speed=speed)
-    wall = time.perf_counter() - t0
     out = Path(args.out)
+    (out / "sweep.csv").unlink(missing_ok=True)    # never an older result beside a failed sweep
+    try:
+        rows = run_sweep(cases, fmu, scheduler=args.scheduler, n_workers=args.workers, serial=args.serial,
+                         progress=not args.no_progress, lift_duration=duration, hoist_speed=speed)
+    except SweepStopped as stop:
+        where = write_table(stop.rows, out / "sweep.csv") if stop.rows else None
+        kept = f"{len(stop.rows)} of {stop.total} cases written to {where}" if where else "no case finished"
+        if isinstance(stop.cause, KeyboardInterrupt):
+            print(f"interrupted: {kept}", file=sys.stderr)
+            return 130
+        print(f"error: {stop.cause} ({kept})", file=sys.stderr)
+        return 1
+    wall = time.perf_counter() - t0
     csv_path = write_table(rows, out / "sweep.csv")
     pngs = plot_sweep(table_array(rows), out)
     print(f"sweep: {len(rows)} cases in {wall:.1f} s ({len(rows) / wall:.2f} cases/s)")
