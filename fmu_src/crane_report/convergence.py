@@ -67,6 +67,11 @@ CORNERS = (
      lambda **o: table1_case(1, **o), 3.0, True),
     ("boom.EI 1e12 (max, both planes), paper case II", {"boom.EI_vertical": 1e12, "boom.EI_horizontal": 1e12},
      lambda **o: paper_case(2, **o), 0.5, True),
+    ("bearing.stiffness = 1e12 (max), paper case II, first 50 ms", {"bearing.stiffness": 1e12},
+     lambda **o: paper_case(2, **o), 0.05, True),
+    ("chassis EI 1e13, torsion 1e12 (max), paper case II, first 50 ms",
+     {"chassis.front_beam_EI": 1e13, "chassis.rear_beam_EI": 1e13, "chassis.long_beam_EI": 1e13,
+      "chassis.torsion_stiffness": 1e12}, lambda **o: paper_case(2, **o), 0.05, True),
 )
 
 
@@ -145,7 +150,10 @@ A stiff rope (EA of 1e9 N and more) on a load that the slack-rope lift yanks off
 ground chatters: the rope goes slack and taut again at its own frequency (about 50 Hz),
 faster than the 10 ms output interval, so the sampled peak of `rope.force` depends on
 the phase at which the output grid meets the chatter; the positions, the boom and
-bearing and the support forces converge there too (last column). Stiffnesses at the
+bearing and the support forces converge there too (last column). A hanging load's
+rope mode is kept stable but not resolved (the sub-step of the default tight lift is
+not cut for it): with EA = 1e9 N the tight lift's rope-force peak is
+{100 * corners["hoist.rope_EA = 1e9, tight lift"]["dev"]["rope.force"]:.2g} % off the finer run's. Stiffnesses at the
 top of their allowed ranges force sub-steps of microseconds (a beam EI of 1e13 N m^2,
 a bearing tilt stiffness of 1e12 N m/rad, a contact damping of 1e9 N s/m); the
 simulator then logs one warning naming the parameter and the sub-step.
