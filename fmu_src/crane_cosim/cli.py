@@ -8,6 +8,7 @@ file, parameter, options; one ``error:`` line on stderr), 1 a failure during a r
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
 import time
 from pathlib import Path
@@ -22,7 +23,7 @@ from . import animate as animate_module
 from . import build as build_module
 from . import chart as chart_module
 from . import sweep as sweep_module
-from .fmu_run import FmuRunError, ensure_fmu, run_scenario_fmu
+from .fmu_run import FmuFileError, FmuRunError, ensure_fmu, run_scenario_fmu
 from .interrupts import DeferredInterrupt
 from .plots import plot_result
 from .results_csv import CsvWriteError, CsvWriter, output_units, read_csv
@@ -140,6 +141,8 @@ def _resolve_scenario_path(text: str) -> Path:
 
 def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True, verbose=False):
     """Simulate ``scenario`` writing ``out_dir/result.csv`` row by row; returns (result, csv path)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out {out_dir}: a file, not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = out_dir / "result.csv"
     names = list(result_dtype().names)
@@ -222,8 +225,8 @@ def cmd_run(args) -> int:
 def cmd_plot(args) -> int:
 
     path = Path(args.csv)
-    if not path.exists():
-        raise UsageError(f"{path}: no such file")
+    if not path.is_file():
+        raise UsageError(f"{path}: " + ("a directory, not a result CSV" if path.is_dir() else "no such file"))
     try:
         result = read_csv(path, crane_names=True)
         if "time" not in result.dtype.names:
@@ -280,7 +283,7 @@ def main(argv=None) -> int:
     try:
         return VERBS[args.verb](args)
     except (ScenarioFileError, ParameterError, SweepError, UsageError, FileNotFoundError,
-            chart_module.ChartError) as exc:
+            chart_module.ChartError, FmuFileError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except (RunFailed, CsvWriteError) as exc:

@@ -26,7 +26,8 @@ from truck_crane.parameters import PARAMETERS, resolve_parameters
 from truck_crane.signals import INPUTS, OUTPUTS
 
 __all__ = ["ROOT", "default_fmu_path", "fmu_is_stale", "ensure_fmu", "input_table",
-           "run_scenario_fmu", "CraneFmu", "FmuRunError", "check_reached_stop"]
+           "run_scenario_fmu", "CraneFmu", "FmuRunError", "FmuFileError", "check_crane_fmu",
+           "check_reached_stop"]
 
 ROOT = Path(__file__).resolve().parents[2]          # repository (editable install)
 PACKAGES_DIR = Path(__file__).resolve().parents[1]   # fmu_src/ or site-packages/
@@ -114,10 +115,33 @@ def ensure_fmu(path=None, log=print, verbose=False) -> Path:
     if path.resolve() != default_fmu_path().resolve():
         if not path.exists():
             raise FileNotFoundError(f"{path}: no such FMU")
+        check_crane_fmu(path)
         return path
     if fmu_is_stale(path):
         build_fmus(path.parent, log=log, verbose=verbose)
     return path
+
+
+class FmuFileError(ValueError):
+    """A file given as the TruckCrane FMU that is not one."""
+
+
+def check_crane_fmu(path) -> None:
+    """Raise :class:`FmuFileError` unless ``path`` is a TruckCrane co-simulation FMU."""
+    import zipfile
+    from fmpy import read_model_description
+
+    path = Path(path)
+    if not path.is_file():
+        raise FmuFileError(f"{path}: not a file (an FMU is a zip archive)")
+    if not zipfile.is_zipfile(path):
+        raise FmuFileError(f"{path}: not an FMU (not a zip archive)")
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as exc:            # no or malformed modelDescription.xml
+        raise FmuFileError(f"{path}: not an FMU ({type(exc).__name__}: {exc})") from None
+    if md.coSimulation is None or md.coSimulation.modelIdentifier != "TruckCrane":
+        raise FmuFileError(f"{path}: the FMU {md.modelName!r}, not the TruckCrane co-simulation FMU")
 
 
 def input_table(scenario) -> np.ndarray | None:

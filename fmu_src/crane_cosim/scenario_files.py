@@ -37,6 +37,8 @@ from truck_crane.parameters import PARAMETERS
 from truck_crane.signals import INPUT_INDEX
 
 __all__ = ["ScenarioFileError", "load_scenario", "parse_scenario", "scenario_to_toml", "write_scenario"]
+#: most output rows a scenario may ask for (10 million rows of 80 numbers: 6.4 GB)
+MAX_ROWS = 10_000_000
 
 TOP_KEYS = ("name", "description", "duration", "output_interval", "parameters", "commands")
 SHORTHANDS = {"pulse": ("start", "stop", "value"), "ramp": ("start", "stop", "from", "to")}
@@ -133,6 +135,8 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     n = round(duration / h)
     if n < 1 or not math.isclose(n * h, duration, rel_tol=1e-9, abs_tol=1e-12):
         r.fail("duration", f"must be a whole multiple of output_interval ({h:g} s), got {duration:g}")
+    if n > MAX_ROWS:          # the result is held in memory and written as a CSV
+        r.fail("duration", f"gives {n:.3g} output rows at output_interval {h:g} s; at most {MAX_ROWS:.0e}")
 
     parameters = data.get("parameters", {})
     if not isinstance(parameters, dict):
@@ -166,13 +170,18 @@ def load_scenario(path) -> Scenario:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise ScenarioFileError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioFileError(f"{path}: not a UTF-8 text file (TOML is UTF-8; {exc.reason} "
+                                f"at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioFileError(f"{path}: not valid TOML ({exc})") from None
+    if not data:
+        raise ScenarioFileError(f"{path}: empty scenario (no keys; see scenarios/*.toml for the format)")
     return parse_scenario(data, str(path))
 
 

@@ -105,11 +105,15 @@ def grid_cases(grid: dict, fixed: dict | None = None) -> list[dict]:
 def load_grid(path) -> tuple[dict, dict, dict]:
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except OSError as exc:
         raise SweepError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise SweepError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise SweepError(f"{path}: not valid TOML ({exc})") from None
+    if not data.get("grid"):
+        raise SweepError(f"{path}: no [grid] with at least one parameter list")
     for key in data:
         if key not in ("grid", "fixed", "lift"):
             raise SweepError(f"{path}: {key} is not a sweep key (expected: grid, fixed, lift)")
@@ -279,7 +283,12 @@ def _run_dask(cases, rows, fmu_path, scheduler, n_workers, bar, lift_duration, h
         finally:
             if in_main:
                 signal.signal(signal.SIGINT, handler)
-    client = Client(cluster if cluster is not None else scheduler)
+    try:
+        client = Client(cluster if cluster is not None else scheduler, timeout=10)
+    except Exception as exc:        # unreachable or malformed address
+        if cluster is not None:
+            cluster.close(timeout=10)
+        raise SweepError(f"--scheduler {scheduler!r}: cannot connect ({type(exc).__name__}: {exc})") from None
     try:
         futures = client.map(evaluate_case, cases, fmu_path=fmu_path, lift_duration=lift_duration,
                              hoist_speed=hoist_speed, pure=False)
@@ -366,7 +375,7 @@ def _cases_from_args(args):
         # default chart: three boom lengths, five luffing angles, 3 t over the rear
         grid = {"boom.length_start": [8.0, 12.0, 16.0],
                 "luff.angle_start": [math.radians(a) for a in (30, 40, 50, 60, 70)]}
-    duration = args.lift_duration or lift.get("duration", LIFT_DURATION)
+    duration = args.lift_duration if args.lift_duration is not None else lift.get("duration", LIFT_DURATION)
     return grid_cases(grid, fixed), duration, lift.get("hoist_speed", HOIST_SPEED)
 
 
@@ -398,11 +407,15 @@ def case_warnings(rows) -> list[str]:
 
 def main_sweep(args) -> int:
     cases, duration, speed = _cases_from_args(args)
-    if not duration > 0:
-        raise SweepError("--lift-duration must be positive")
+    if not (duration > 0 and math.isfinite(duration)) or duration > 3600:
+        raise SweepError(f"--lift-duration {duration!r}: must be in (0, 3600] s")
+    if args.workers is not None and args.workers < 1:
+        raise SweepError(f"--workers {args.workers}: must be at least 1")
     fmu = ensure_fmu(args.fmu, log=lambda m: print(m, file=sys.stderr))
     t0 = time.perf_counter()
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out {out}: a file, not a folder")
     (out / "sweep.csv").unlink(missing_ok=True)    # never an older result beside a failed sweep
     try:
         rows = run_sweep(cases, fmu, scheduler=args.scheduler, n_workers=args.workers, serial=args.serial,
