@@ -385,10 +385,13 @@ class NativeStepper:
         self._eval = lib.crane_evaluate
         self._eval.argtypes, self._eval.restype = [vp, vp, vp, vp, vp], ctypes.c_int
         self._diag = _CraneDiag()
-        d, arr = self._diag, np.ctypeslib.as_array     # numpy views of its arrays, made once
-        self._diag_arrays = dict(M=arr(d.M).reshape(_NQ, _NQ), support=arr(d.support),
-                                 r=arr(d.r).reshape(-1, 3), vel=arr(d.vel).reshape(-1, 3),
-                                 drive=arr(d.drive), Q=arr(d.Q), h=arr(d.h))
+        d = self._diag                   # numpy views of its arrays, made once
+
+        def view(field, *shape):
+            f = getattr(_CraneDiag, field)
+            return np.frombuffer(d, np.float64, f.size // 8, f.offset).reshape(shape or (-1,))
+        self._diag_arrays = dict(M=view("M", _NQ, _NQ), support=view("support"), r=view("r", -1, 3),
+                                 vel=view("vel", -1, 3), drive=view("drive"), Q=view("Q"), h=view("h"))
         self._p_diag = ctypes.addressof(d)
         self._x_arg, self._u_arg, self._xdot = np.zeros(_NX), np.zeros(_NU), np.zeros(_NX)
         self._p_x_arg, self._p_u_arg, self._p_xdot = _ptr(self._x_arg), _ptr(self._u_arg), _ptr(self._xdot)
