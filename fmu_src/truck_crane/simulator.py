@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .model import I_ED, I_EI, I_LU, N_Q, N_X, CraneModel
+from .model import FORCE, I_ED, I_EI, I_LU, KINEMATIC, N_Q, N_X, ROPE_MIN, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
 from .substep import choose_sub_step, warn_if_tiny
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
@@ -51,6 +51,16 @@ class CraneSimulator:
         self._out = None            # outputs at (t, x, inputs), computed on demand
         self._out_finite = True     # native path: crane_outputs' finiteness flag for _out
         self._reuse = None          # Python path: (x bytes, u bytes, x') of the last outputs
+        # coordinates held at their end stops here (the kinematic drives' followers stop
+        # those): force-mode luff and telescope, and the hook at the head (q13 >= ROPE_MIN,
+        # two-blocking) for every rope that is not rigid
+        m, par = self.model, self.model.par
+        self._stops = [(i, *m.limits[i]) for i, mode in ((12, par["luff.mode"]), (15, par["telescope.mode"]))
+                       if mode == FORCE]
+        if m.hoist_mode != KINEMATIC:
+            self._stops.append((13, ROPE_MIN, math.inf))
+        self.at_stop = False        # a stop of this list holds its coordinate
+        self.stop_event = ""        # the stop that engaged in the last step ("" if none)
 
     # ---- life cycle --------------------------------------------------------------
     def initialize(self, t0: float = 0.0) -> None:
@@ -88,6 +98,16 @@ class CraneSimulator:
         """Advance by the communication interval h (> 0)."""
         if not (h > 0.0 and math.isfinite(h)):
             raise SimulationError(f"step size {h!r} is not a positive finite number")
+        # anti-two-block: with the hook block at the boom head, telescoping out is cut off
+        # (it would stretch the rope until the crane tips); the cut command stays the
+        # simulator's input, so the outputs are those of what was integrated
+        if (self.at_stop and self.model.hoist_mode != KINEMATIC and abs(self.x[13] - ROPE_MIN) < 1e-9
+                and self.inputs[_TELE_CMD] > 0.0):
+            self.inputs[_TELE_CMD] = 0.0
+            self._out = None
+        self._step(h)
+
+    def _step(self, h: float) -> None:
         if self._stepper is not None:
             self._step_native(h)
             return
@@ -116,6 +136,7 @@ class CraneSimulator:
         self.x = x
         self.t += h
         self._out = None
+        self._hold_end_stops()
         o = self.outputs(copy=False)
         if not self.tipped:
             lift = -self.x[:4]
@@ -139,6 +160,10 @@ class CraneSimulator:
         self.tipped = bool(r & ADVANCE_TIPPED)
         self._out = st.out
         self._out_finite = not r & ADVANCE_OUTPUTS_NAN
+        if self._stops and self._hold_end_stops():
+            self._out = None                      # the state moved: outputs again
+        elif self.at_stop:
+            self._out[_AT_STOP] = 1.0
 
     def _bind_native(self):
         """The stepper, with self.x and self.inputs being its buffers (the C code works
@@ -174,7 +199,36 @@ class CraneSimulator:
         set_* call overwrites (for callers that copy it at once, e.g. the FMU)."""
         if self._out is None:
             self._out = self._compute_outputs()
+            if self.at_stop:
+                self._out[_AT_STOP] = 1.0
         return self._out.copy() if copy else self._out
+
+    def _hold_end_stops(self) -> bool:
+        """Put a coordinate that went past its stop back on it with no speed into it (an
+        inelastic stop; the energy it takes is booked as dissipated).  True if one moved."""
+        x, self.stop_event = self.x, ""
+        past = [(i, lo, True) if x[i] < lo else (i, hi, False)
+                for i, lo, hi in self._stops if not lo <= x[i] <= hi]
+        if past:
+            e0 = self._mechanical_energy()
+            for i, bound, lower in past:
+                x[i] = bound
+                if (x[N_Q + i] < 0.0) == lower:          # no speed further into the stop
+                    x[N_Q + i] = 0.0
+            x[I_ED] += e0 - self._mechanical_energy()
+            self._out = None
+            self._reuse = None
+            if not self.at_stop:
+                self.stop_event = ", ".join(f"{_STOP_NAMES[i]} at its {'lower' if lower else 'upper'} "
+                                            f"end stop ({bound:g})" for i, bound, lower in past)
+        self.at_stop = any(abs(x[i] - lo) < 1e-9 or abs(x[i] - hi) < 1e-9 for i, lo, hi in self._stops)
+        return bool(past)
+
+    def _mechanical_energy(self) -> float:
+        """T + V at the current state (the outputs' evaluation, diagnostics)."""
+        evaluate = self._stepper.evaluate if self._stepper is not None else self.model.evaluate
+        _, d = evaluate(self.x, self.inputs, diagnostics=True)
+        return float(d["T"] + d["V"])
 
     def outputs_finite(self) -> bool:
         """True if every output is finite (the native step reports it as a flag)."""
@@ -270,6 +324,10 @@ class CraneSimulator:
         self.set_state_vector(np.frombuffer(data, dtype="<f8"))
 
 
+_STOP_NAMES = {12: "luff angle", 13: "hook (two-blocking: the hook block reached the boom head)",
+               15: "boom length"}
 _TIPPED = [s.name for s in OUTPUTS].index("stability.tipped")
+_AT_STOP = [s.name for s in OUTPUTS].index("drive.at_end_stop")
+_TELE_CMD = INPUT_INDEX["telescope.speed_cmd"]
 assert [s.name for s in OUTPUTS][72] == "energy.input"
 assert [s.name for s in OUTPUTS][73] == "boom.dip_vertical_paper"

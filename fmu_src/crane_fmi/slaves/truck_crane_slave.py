@@ -98,6 +98,8 @@ class TruckCrane(TableSlave, Fmi2Slave):
         sim.set_inputs(self.values[INPUT_BLOCK])
         sim.step(step_size)
         self.values[OUTPUT_BLOCK] = sim.outputs(copy=False)
+        if sim.stop_event:        # held at an end stop (force-mode drive, two-blocking)
+            self.log(f"{self.instance_name}: t={time + step_size:g} s: {sim.stop_event}", Fmi2Status.warning)
 
     def step_results_finite(self):
         return self.simulator.outputs_finite()     # the native step's flag: no scan
