@@ -64,8 +64,14 @@ def test_plot_reads_an_ssp_runner_csv_with_component_prefixes(short_run, tmp_pat
     assert sorted(p.stem for p in (tmp_path / "p").glob("*.png")) == ["rope_force", "support_loads"]
 
 
-def test_plot_of_a_csv_without_crane_columns_is_one_line_exit_2(tmp_path, capsys):
-    (tmp_path / "x.csv").write_text("time,a\n0,1\n")
+def test_a_csv_without_crane_plot_columns_gets_every_column_plotted(tmp_path):
+    (tmp_path / "lh.csv").write_text("time,Crane.q[12],Hydraulics.cylinder.force\n0,0.8,1e5\n0.1,0.81,1.1e5\n")
+    assert main(["plot", str(tmp_path / "lh.csv")]) == 0
+    assert [p.name for p in tmp_path.glob("*.png")] == ["recorded_variables.png"]
+
+
+def test_plot_of_a_csv_without_time_is_one_line_exit_2(tmp_path, capsys):
+    (tmp_path / "x.csv").write_text("a,b\n0,1\n")
     assert main(["plot", str(tmp_path / "x.csv")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot plot" in err[0]

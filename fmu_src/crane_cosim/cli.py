@@ -25,7 +25,7 @@ from . import chart as chart_module
 from . import sweep as sweep_module
 from .fmu_run import FmuFileError, FmuRunError, ensure_fmu, run_scenario_fmu
 from .interrupts import DeferredInterrupt
-from .plots import plot_result
+from .plots import has_crane_plots, plot_result
 from .results_csv import CsvWriteError, CsvWriter, output_units, read_csv
 from .scenario_files import ScenarioFileError, load_scenario
 from .summary import summarize
@@ -231,6 +231,8 @@ def cmd_plot(args) -> int:
         result = read_csv(path, crane_names=True)
         if "time" not in result.dtype.names:
             raise ValueError("no time column")
+        if not has_crane_plots(result):      # plot every column under its own name
+            result = read_csv(path)
         hanging = "load.on_ground" in result.dtype.names and result["load.on_ground"][0] < 0.5
         hook = float(result["rope.force"][0]) if hanging and "rope.force" in result.dtype.names else None
         pngs = plot_result(result, Path(args.out) if args.out else path.parent, title=path.stem,

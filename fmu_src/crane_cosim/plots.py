@@ -22,6 +22,8 @@ __all__ = ["RESULT_PLOTS", "DPI", "plot_result", "plot_sweep", "hoist_interval",
 
 RESULT_PLOTS = ("support_loads", "boom_deflection", "load_sway", "rope_force", "stability_margin",
                 "ground_pressure")
+#: written instead when a CSV has none of the columns of RESULT_PLOTS
+RECORDED_PLOT = "recorded_variables"
 DPI = 150
 SUPPORT_NAMES = ("front left", "front right", "rear left", "rear right")
 SUPPORT_STYLE = ({"color": "tab:blue", "ls": "-"}, {"color": "tab:orange", "ls": "--"},
@@ -79,8 +81,8 @@ def _delta_axis(ax, ref: float, label: str):
     return sec
 
 
-def _figure(n_rows: int, heading: str, warning: str = ""):
-    fig, axs = plt.subplots(n_rows, 1, figsize=(9, 2.9 * n_rows + 0.6), sharex=True, squeeze=False)
+def _figure(n_rows: int, heading: str, warning: str = "", row_height: float = 2.9):
+    fig, axs = plt.subplots(n_rows, 1, figsize=(9, row_height * n_rows + 0.6), sharex=True, squeeze=False)
     axs = axs[:, 0]
     fig.suptitle(heading, fontsize=12)
     if warning:
@@ -128,19 +130,38 @@ def _boom(r, t, name, hoist, warning):
     return fig
 
 
-def _dominant_frequency(t, y):
-    if len(t) < 16:
-        return math.nan
+def _frequencies(t, y, count=2):
+    """Up to ``count`` strongest spectral peaks [Hz] of ``y(t)`` (Hann window, 8x zero
+    padding), strongest first, each at least 1.5x apart from the others."""
+    if len(t) < 16 or np.ptp(y) <= 0:
+        return []
     y = y - y.mean()
-    spec = np.abs(np.fft.rfft(y * np.hanning(len(y))))
-    freq = np.fft.rfftfreq(len(y), t[1] - t[0])
-    spec[0] = 0.0
-    return float(freq[int(np.argmax(spec))]) if spec.max() > 0 else math.nan
+    n = 8 * len(y)
+    spec = np.abs(np.fft.rfft(y * np.hanning(len(y)), n))
+    freq = np.fft.rfftfreq(n, t[1] - t[0])
+    peaks = [i for i in range(1, len(spec) - 1) if spec[i] >= spec[i - 1] and spec[i] > spec[i + 1]]
+    chosen = []
+    for i in sorted(peaks, key=lambda i: -spec[i]):
+        if spec[i] < 0.2 * spec[peaks[0] if not chosen else chosen[0]]:
+            break
+        if all(max(freq[i], freq[j]) / min(freq[i], freq[j]) > 1.5 for j in chosen):
+            chosen.append(i)
+        if len(chosen) == count:
+            break
+    return [float(freq[i]) for i in chosen]
+
+
+def _dominant_frequency(t, y):
+    found = _frequencies(t, y, 1)
+    return found[0] if found else math.nan
 
 
 def _sway(r, t, name, hoist, warning):
     fig, axs = _figure(2, title("Load sway angles", name), warning)
     g = 9.81
+    # frequencies from the free motion after the hoist stops when there are 3 s of it
+    after = t >= hoist[1] if math.isfinite(hoist[1]) and t[-1] - hoist[1] >= 3.0 else np.ones(len(t), bool)
+    f_support = _dominant_frequency(t[after], r["S2.force"][after]) if "S2.force" in r.dtype.names else math.nan
     for ax, col, label in ((axs[0], "q[9]", "in the boom plane\nq9 [deg]"),
                            (axs[1], "q[10]", "across the boom plane\nq10 [deg]")):
         y = np.degrees(r[col])
@@ -148,22 +169,20 @@ def _sway(r, t, name, hoist, warning):
         ax.set_ylabel(label)
         _mark_hoist(ax, hoist)
         note = []
-        f = _dominant_frequency(t, y)
-        if math.isfinite(f) and np.ptp(y) > 1e-6:
-            note.append(f"dominant frequency {f:.2f} Hz")
-        if col == "q[9]" and "S2.force" in r.dtype.names:
-            fs = _dominant_frequency(t, r["S2.force"])
-            if math.isfinite(fs):
-                note.append(f"support loads {fs:.2f} Hz")
+        found = _frequencies(t[after], y[after]) if np.ptp(y) > 1e-6 else []
+        if found:
+            note.append("components " + ", ".join(f"{f:.2f}" for f in sorted(found)) + " Hz")
+        if col == "q[9]" and math.isfinite(f_support):
+            note.append(f"support loads {f_support:.2f} Hz")
         if "q[13]" in r.dtype.names:
-            length = float(np.median(r["q[13]"]))
-            note.append(f"pendulum sqrt(g/l)/2pi at l = {length:.1f} m: {math.sqrt(g / length) / (2 * math.pi):.2f} Hz")
+            length = float(np.median(r["q[13]"][after]))
+            f_pendulum = math.sqrt(g / length) / (2 * math.pi)
+            note.append(f"free pendulum at l = {length:.1f} m {f_pendulum:.2f} Hz")
+        if math.isfinite(f_support) and any(abs(f - f_support) < 0.15 * f_support for f in found):
+            note[-1] += f"\nthe {f_support:.2f} Hz part moves with the crane's tilt mode"
         if note:
             ax.text(0.01, 0.97, "; ".join(note), transform=ax.transAxes, va="top", fontsize=8,
                     bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
-    axs[1].text(0.01, 0.03, "sway at the support loads' frequency: the boom top moves with the crane's lowest "
-                "structural mode (upper structure tilting on the slewing bearing); the free pendulum is slower", transform=axs[1].transAxes, fontsize=7.5,
-                color="0.3")
     return fig
 
 
@@ -223,6 +242,24 @@ def _pressure(r, t, name, hoist, warning, allowable):
     return fig
 
 
+def _recorded(r, t, name, hoist, warning, columns, most=12):
+    shown = columns[:most]
+    heading = title("Recorded variables", name) + (f" (first {most} of {len(columns)})" if len(columns) > most else "")
+    fig, axs = _figure(len(shown), heading, warning, row_height=1.6)
+    for ax, col in zip(axs, shown):
+        ax.plot(t, r[col], lw=1.1)
+        ax.set_ylabel(col, rotation=0, ha="right", va="center", fontsize=8)
+        ax.tick_params(labelsize=7)
+    return fig
+
+
+def has_crane_plots(result: np.ndarray) -> bool:
+    """True if ``result`` has the columns of at least one of :data:`RESULT_PLOTS`."""
+    need = ([f"S{i}.force" for i in range(4)], ["boom.deflection_vertical", "boom.deflection_horizontal"],
+            ["q[9]", "q[10]"], ["rope.force"], ["stability.margin"], [f"S{i}.pressure" for i in range(4)])
+    return any(_has(result, *names) for names in need)
+
+
 def plot_result(result: np.ndarray, out_dir, title: str = "", hook_load: float | None = None,
                 warning: str = "", allowable_pressure: float | None = None) -> list[Path]:
     """The result plots whose columns ``result`` has; returns the PNG paths in ``out_dir``.
@@ -249,8 +286,11 @@ def plot_result(result: np.ndarray, out_dir, title: str = "", hook_load: float |
         jobs.append(("stability_margin", lambda: _margin(r, t, name, hoist, warning)))
     if _has(r, *(f"S{i}.pressure" for i in range(4))):
         jobs.append(("ground_pressure", lambda: _pressure(r, t, name, hoist, warning, allowable_pressure)))
-    if not jobs:
-        raise ValueError("no crane outputs to plot (expected e.g. S0.force, rope.force, q[9])")
+    if not jobs:      # e.g. an SSP run recording only its connections: every column on its own axis
+        columns = [n for n in r.dtype.names if n != "time"]
+        if not columns:
+            raise ValueError("no columns to plot besides time")
+        jobs.append(("recorded_variables", lambda: _recorded(r, t, name, hoist, warning, columns)))
     return [_save(make(), out / f"{stem}.png") for stem, make in jobs]
 
 
