@@ -3,8 +3,9 @@
 Public API
 ----------
 run_ssp
-    Simulate a package with the fmpy engine (Jacobi or Gauss-Seidel master)
-    or with Ecos; returns a NumPy structured array and optionally writes CSV.
+    Simulate a package (or one of its variants) with the fmpy engine (Jacobi
+    or Gauss-Seidel master), with Ecos or with libcosim; returns a NumPy
+    structured array and optionally writes CSV.
 main_ssp
     Command line (``python -m crane_cosim.ssp run FILE.ssp``).
 open_package, plan_system

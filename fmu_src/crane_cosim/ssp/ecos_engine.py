@@ -188,7 +188,8 @@ def write_ecos_package(plan, directory):
 class PythonfmuErrors:
     """Error messages logged by the in-process pythonfmu slaves while installed.
 
-    Wraps ``pythonfmu.fmi2slave.Fmi2Slave.log`` (the original still runs);
+    Wraps ``pythonfmu.fmi2slave.Fmi2Slave.log`` (the original still runs) for
+    every pythonfmu slave in this process, so one Ecos run at a time;
     :meth:`remove` restores it.
     """
 

@@ -150,24 +150,25 @@ def _read_connector(node, component_name):
     return Connector(name, kind, type_name, unit)
 
 
-def _missing(directory, name, label):
-    """The error for a file the package lacks, saying how to build it when the build writes it."""
+def _missing(directory, name, label, source_folder):
+    """The error for a file the package lacks; for a source folder, how to build what the build adds."""
     from crane_cosim import ssp_packages
 
-    generated = ssp_packages.generated_sources(directory).get(name)
-    if generated is None:
+    generated = ssp_packages.generated_sources(directory) if source_folder else {}
+    if name not in generated:
         return SSPError(f"{label}: {name!r} not found in the package")
-    return SSPError(f"{label}: {name!r} not found: {directory.name}/ is a package source, {name} is "
-                    f"{generated}, written by the package build; build the archives with "
-                    f"`{ssp_packages.BUILD_COMMAND}` and run dist/{directory.name}.ssp")
+    absent = [n for n in generated if not (directory / n).is_file()]
+    return SSPError(f"{label} {name!r} not found: {directory.name}/ is a package source without what the "
+                    f"package build adds ({', '.join(absent)}): run `{ssp_packages.BUILD_COMMAND}`, then run "
+                    f"dist/{directory.name}.ssp")
 
 
-def _read_binding(node, directory, owner):
+def _read_binding(node, directory, owner, source_folder=False):
     label = f"{owner} ParameterBinding"
     if node.get("source"):
         source = node.get("source")
         if not (directory / source).is_file():
-            raise _missing(directory, source, label)
+            raise _missing(directory, source, label, source_folder)
         root = load_xml(directory / source, label)
         parameter_set = parse_parameter_set(root, source)
     else:
@@ -190,7 +191,7 @@ def _read_binding(node, directory, owner):
     return ParameterBinding(parameter_set, mapping, node.get("prefix", ""), mapping_origin)
 
 
-def _read_component(node, directory):
+def _read_component(node, directory, source_folder=False):
     name, source = node.get("name"), node.get("source")
     if not name or not source:
         raise SSPError(f"component {name!r}: needs a name and a source")
@@ -199,12 +200,12 @@ def _read_component(node, directory):
         raise SSPError(f"component {name!r}: type {kind!r} is not supported (FMUs only)")
     fmu_path = directory / source
     if not fmu_path.is_file():
-        raise _missing(directory, source, f"component {name!r}: FMU")
+        raise _missing(directory, source, f"component {name!r}: FMU", source_folder)
     connectors = {}
     for connector_node in node.iterfind(f"{{{SSD}}}Connectors/{{{SSD}}}Connector"):
         connector = _read_connector(connector_node, name)
         connectors[connector.name] = connector
-    bindings = [_read_binding(binding, directory, f"component {name!r}")
+    bindings = [_read_binding(binding, directory, f"component {name!r}", source_folder)
                 for binding in node.iterfind(f"{{{SSD}}}ParameterBindings/{{{SSD}}}ParameterBinding")]
     return Component(name, source, fmu_path, connectors, bindings)
 
@@ -257,7 +258,7 @@ def _read_default_experiment(root):
     return experiment
 
 
-def read_system_structure(directory, variant=None):
+def read_system_structure(directory, variant=None, source_folder=True):
     """Read ``SystemStructure.ssd`` (or ``<variant>.ssd``) from an unpacked package directory.
 
     Parameters
@@ -266,6 +267,9 @@ def read_system_structure(directory, variant=None):
         Directory holding SystemStructure.ssd.
     variant : str, optional
         Read ``<variant>.ssd`` instead.
+    source_folder : bool
+        A folder the user gave (not an extracted archive): a missing file the
+        package build writes is reported with the build command.
 
     Returns
     -------
@@ -293,12 +297,12 @@ def read_system_structure(directory, variant=None):
         kind = etree.QName(node).localname
         if kind != "Component":
             raise SSPError(f"element {node.get('name')!r}: ssd:{kind} is not supported (flat systems only)")
-        component = _read_component(node, directory)
+        component = _read_component(node, directory, source_folder)
         if component.name in components:
             raise SSPError(f"component {component.name!r}: defined twice")
         components[component.name] = component
     connections = [_read_connection(node) for node in system.iterfind(f"{{{SSD}}}Connections/{{{SSD}}}Connection")]
-    system_bindings = [_read_binding(node, directory, "system")
+    system_bindings = [_read_binding(node, directory, "system", source_folder)
                        for node in system.iterfind(f"{{{SSD}}}ParameterBindings/{{{SSD}}}ParameterBinding")]
     units = {}
     for node in root.iterfind(f"{{{SSD}}}Units/{{{SSC}}}Unit"):
@@ -335,6 +339,6 @@ def open_package(path, variant=None):
     temporary = tempfile.TemporaryDirectory(prefix="ssp_")
     with zipfile.ZipFile(path) as archive:
         archive.extractall(temporary.name)
-    structure = read_system_structure(temporary.name, variant)
+    structure = read_system_structure(temporary.name, variant, source_folder=False)
     structure._temporary = temporary
     return structure
