@@ -62,6 +62,7 @@ from __future__ import annotations
 import ctypes
 import logging
 import math
+import sys
 import threading
 import types
 
@@ -76,8 +77,11 @@ __all__ = ["build_native", "load_native", "library_path", "NativeStepper"]
 
 KERNEL_NAMES = ("generators", "potential", "dissipation", "cylinder", "chassis", "point_masses")
 
-_lock = threading.Lock()
-_cache: dict[str, types.SimpleNamespace] = {}
+# The loaded libraries, by source hash, kept on ``sys``: every FMU extraction imports this
+# module afresh from its own folder, and a cache of the module would load the same
+# library again from each (bench/bench_memory.py: 718 -> 550 kB per simulate_fmu call).
+_lock = sys.__dict__.setdefault("_truck_crane_native_lock", threading.Lock())
+_cache: dict[str, types.SimpleNamespace] = sys.__dict__.setdefault("_truck_crane_native_libraries", {})
 
 
 def _ptr(a: np.ndarray) -> int:
