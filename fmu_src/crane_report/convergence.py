@@ -139,7 +139,8 @@ contact state a run can enter (`truck_crane.substep`): 80 % of RK4's stability
 limit over the linearized modes at the start and, for runs that start with the load on
 the ground, at the static state with the load hanging on the taut rope; the same for
 the hook load's bounce on the rope (at the shortest rope, where it is stiffest) and on
-the ground contact, which a lift-off from the ground also resolves (h |lambda| <= 0.7),
+the ground contact, which a lift-off from the ground also resolves (h |lambda| <= 0.5 for
+the rope, 0.8 for the contact),
 not only keeps stable; a drive's speed follower bounds it too. Each corner is run in the scenario that enters the state it
 stiffens, at the sub-step the simulator chooses, against a reference at a tenth of it
 (peaks of {", ".join(CORNER_KEYS)}){" — the stiffest corners in the full report only" if ctx.short else ""}:

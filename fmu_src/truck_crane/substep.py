@@ -34,7 +34,7 @@ log = logging.getLogger(__name__)
 
 STABILITY_MARGIN = 0.8   # at 80 % of RK4's stability limit: room for contact changes
 # h |lambda| of the modes a lift-off from the ground excites hard (report, section 4)
-RESOLUTION = {"hoist.rope_EA": 0.5, "contact": 0.7}
+RESOLUTION = {"hoist.rope_EA": 0.5, "contact": 0.8}
 TINY = 5e-4              # s: a sub-step below this is reported once, with its cause
 
 # coordinate whose mode limits the step -> the parameters that set its stiffness
