@@ -235,7 +235,7 @@ The paper's two runs, read from its equations 12-13: a non-deformable (rigid) ro
 (`hoist.mode` 0), nothing holding the load on the ground, and q13(t) an assumed
 function with every velocity zero at t = 0, i.e. the winch starts as a velocity step
 (`hoist.max_accel` 100 m/s2, `drive.time_constant` 5 ms: the hoist speed is reached in
-about 20 ms (to 1 %), a step against the 0.9 Hz bearing and 3.8 Hz boom modes) and runs on for
+about 25 ms (to 1 %), a step against the 0.9 Hz bearing and 3.8 Hz boom modes) and runs on for
 the {PAPER_DURATION:g} s simulated. 3 t at slew 0, boom {g(runs['I']['q[15]'][0], 3)} m at
 {g(math.degrees(runs['I']['q[12]'][0]), 3)} deg (`truck_crane.scenarios.paper_case`, files
 `scenarios/paper_case1.toml`, `paper_case2.toml`).

@@ -32,7 +32,7 @@ def table1_case(case: int, duration: float = 10.0, **overrides) -> Scenario:
 PAPER_HOIST_SPEED = 0.74    # m/s, calibrated (see calibration.py)
 PAPER_DURATION = 5.0        # s: the winch runs throughout (3.4 s of drive operation in the text)
 PAPER_STEP_TIME = 0.005     # s: drive.time_constant of the paper runs; with hoist.max_accel
-                            # 100 m/s2 the winch is within 1 % of its speed after about 20 ms, a step
+                            # 100 m/s2 the winch is within 1 % of its speed after about 25 ms, a step
                             # against the 0.8 Hz and 3.7 Hz modes that Table 1 shows
 
 
