@@ -54,3 +54,21 @@ def test_rigid_plate_limit_matches_four_spring_reactions(mode):
     abc = np.linalg.solve(A.T @ A, np.array([w, w * cg[0], w * cg[1]]))
     f_hand = A @ abc
     assert np.allclose(s, f_hand, rtol=1e-3), (s, f_hand)
+
+
+@pytest.mark.parametrize("case", [2, 3])
+@pytest.mark.parametrize("k_ground", [1e3, 2e7, 3e10, 1e11])
+def test_grounded_load_stands_over_the_whole_contact_stiffness_range(case, k_ground):
+    """Lift cases 2 and 3 (load on the ground) for every allowed load.ground_stiffness:
+    the load's compression is (its weight - rope force) / k, and the crane's support
+    loads do not depend on k (the load's contact carries the rest of its weight)."""
+    rope = 12000.0 if case == 2 else 0.0
+    base = {"load.lift_case": case, "load.initial_rope_force": rope}
+    sim, s = support_forces(dict(base, **{"load.ground_stiffness": k_ground}))
+    _, s_ref = support_forces(dict(base, **{"load.ground_stiffness": 2e7}))
+    assert np.allclose(s, s_ref, rtol=1e-7)
+    o = sim.outputs()
+    assert abs(o[OI["rope.force"]] - rope) < 1e-6 * sim.model.weight
+    g = sim.model.par["environment.gravity"]
+    squeeze = sim.model.ground_contact_z - o[OI["load.z"]]
+    assert squeeze * k_ground == pytest.approx(sim.model.m_hook_load * g - rope, rel=1e-6)

@@ -81,15 +81,26 @@ def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndar
     else:
         rope_force = v["load.initial_rope_force"] if case == 2 else 0.0
         q[13] = v["hoist.rope_length_start"]          # any positive length: only the tip is used
-        _, d = evaluate(x, u, diagnostics=True)
-        # start inside the contact (static compression), away from the kink of the law
-        q[13] = d["r"][13, 2] - model.ground_contact_z \
-            + 1.5 * (model.m_hook_load * g - rope_force) / v["load.ground_stiffness"]
         unknown = ELASTIC_COORDS + [13]
     if model.hoist_mode == FORCE:
         u[6] = rope_force
+    # A grounded load's unknown is not q13 but its contact force share
+    # y = k_ground (load's compression) / weight: q13 then follows the boom tip, so the
+    # tip's mm-scale moves during the iteration do not reach the contact law through a
+    # stiffness of up to 1e11 N/m (they did: Newton and scipy stalled from 3e10 N/m on).
+    k_ground = v["load.ground_stiffness"]
+
+    def place_load(xv):
+        if case in (2, 3):
+            _, dv = evaluate(xv, u, diagnostics=True)      # the tip does not depend on q13
+            xv[13] = dv["r"][13, 2] - model.ground_contact_z + xv[13] * model.weight / k_ground
+
+    if case in (2, 3):
+        # start inside the contact (static compression), away from the kink of the law
+        x[13] = 1.5 * (model.m_hook_load * g - rope_force) / model.weight
 
     def set_rope(xv):
+        place_load(xv)
         if model.hoist_mode == ELASTIC:
             # rope length the falls see: q13 plus the lead-line change per fall
             span = xv[13] + (model.lead_length(xv[:N_Q]) - model.lead_ref) / model.falls
