@@ -26,7 +26,6 @@ so the DLL needs only KERNEL32.dll and the C runtime msvcrt.dll.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import json
 import logging
 import os
@@ -35,6 +34,7 @@ import shutil
 import subprocess
 import sysconfig
 import tempfile
+import zlib
 from pathlib import Path
 
 log = logging.getLogger(__name__)
@@ -68,13 +68,15 @@ def _suffix(tag: str | None = None) -> str:
 
 
 def source_hash() -> str:
-    """Hash of the C sources and the compile flags (12 hex digits)."""
-    h = hashlib.sha256()
-    for path in SOURCES + HEADERS:
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    h.update(" ".join(CFLAGS + LIBS).encode())
-    return h.hexdigest()[:12]
+    """Hash of the C sources and the compile flags (12 hex digits: CRC-32 and Adler-32
+    of them; computed at every load, and zlib is loaded already where hashlib's
+    OpenSSL would cost a fresh FMU process a few ms: this tells builds apart, it
+    guards against no adversary)."""
+    crc, adler = 0, 1
+    for chunk in [b for path in SOURCES + HEADERS for b in (path.name.encode(), path.read_bytes())] \
+            + [" ".join(CFLAGS + LIBS).encode()]:
+        crc, adler = zlib.crc32(chunk, crc), zlib.adler32(chunk, adler)
+    return f"{crc:08x}{adler:08x}"[:12]
 
 
 def library_name(tag: str | None = None) -> str:
@@ -263,6 +265,7 @@ def _run(cmd: list[str]) -> None:
 def _compile_object(cc: str, src: Path, obj_dir: Path, tag: str) -> Path:
     """Object file of one source, cached by a hash of that source, the headers and the
     flags (the generated kernel takes most of the compile time and changes rarely)."""
+    import hashlib                 # build time only
     h = hashlib.sha256(src.read_bytes())
     for path in HEADERS:
         h.update(path.read_bytes())
