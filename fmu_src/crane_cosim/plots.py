@@ -327,7 +327,8 @@ def plot_sweep(table: np.ndarray, out_dir, name: str = "sweep") -> list[Path]:
         bad = table[unstable & ref]
         if len(bad):
             ax.plot(bad["radius"], np.nan_to_num(bad[column]) * scale, "x", color="red", ms=11, mew=2.5,
-                    label=f"statically unstable ({len(bad)} case{'s' if len(bad) > 1 else ''}: load > tipping load)")
+                    label=f"statically unstable ({len(bad)} case{'s' if len(bad) > 1 else ''}: load > tipping load; "
+                          "drawn at the unloaded hook radius)")
         if zero_line:
             ax.axhline(0.0, color="red", lw=1.0, label="0: a support lifts off")
         ax.set_xlabel("working radius [m]")
