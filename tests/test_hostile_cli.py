@@ -111,8 +111,9 @@ def test_an_interrupted_sweep_writes_the_cases_it_finished(tmp_path, crane_fmu):
     out = tmp_path / "out"
     out.mkdir()
     (out / "sweep.csv").write_text("an older sweep\n")
-    p = cli("sweep", "--serial", "--boom-length", 8, 10, 12, 14, 16, "--luff-deg", 40, 60, "--fmu", crane_fmu,
-            "--out", out, "--no-progress", "--lift-duration", 1.0, cwd=tmp_path, signal_after=8)
+    p = cli("sweep", "--serial", "--boom-length", 8, 10, 12, 14, 16, "--luff-deg", 40, 50, 60, 70,
+            "--fmu", crane_fmu, "--out", out, "--no-progress", "--lift-duration", 2.0, cwd=tmp_path,
+            signal_after=8)
     if p.returncode == 0:
         pytest.skip("the sweep finished before the signal")     # machine much faster than ours
     assert p.returncode == 130, p.stderr
@@ -124,4 +125,4 @@ def test_an_interrupted_sweep_writes_the_cases_it_finished(tmp_path, crane_fmu):
         assert not (out / "sweep.csv").exists()           # no stale file left beside the message
     else:
         rows, _ = whole_rows(out / "sweep.csv")
-        assert f"{rows} of 10 cases written" in lines[0]
+        assert f"{rows} of 20 cases written" in lines[0]

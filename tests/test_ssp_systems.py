@@ -283,12 +283,13 @@ def test_a_refusing_fmu_fails_the_run_in_every_engine_with_its_own_message(packa
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_crane_tipping_mid_run_fails_every_engine_and_keeps_the_rows(packages, tmp_path, engine):
     # at a 10 ms communication step the valve-cylinder loop is unstable (docs/ssp.md): the crane
-    # tips over, logs it and refuses the step from t = 0.42 s
+    # tips over, logs it and refuses the step from t = 0.44 s (0.42 s before the force-mode
+    # drives had end stops)
     output = tmp_path / f"{engine}.csv"
     line = _one_error_line(_run_cli(packages["luff_hydraulics"], engine, output, "--step", "0.01"))
-    assert "tipped over" in line and "t=0.42" in line, line
+    assert "tipped over" in line and "t=0.44" in line, line
     rows = output.read_text().splitlines()[1:]
-    assert len(rows) == 43 and float(rows[-1].split(",")[0]) == pytest.approx(0.42)
+    assert len(rows) == 45 and float(rows[-1].split(",")[0]) == pytest.approx(0.44)
 
 
 def test_a_source_folder_run_says_how_to_build_the_package():
