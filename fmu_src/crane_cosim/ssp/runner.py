@@ -93,9 +93,10 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
         A ``.ssp`` archive or an unpacked package directory.
     engine : {'fmpy', 'ecos', 'libcosim'}
         ``'fmpy'``: this package's masters on fmpy's FMU2Slave;
-        ``'ecos'``: the Ecos co-simulation engine (ecospy), on a copy of the
-        package that Ecos 0.7 parses; ``'libcosim'``: libcosim (libcosimpy)
-        reading the package as written.
+        ``'ecos'``: the Ecos co-simulation engine (ecospy), reading the package
+        as written where Ecos 0.7 reads it as the runner does, else a copy it
+        parses so; ``'libcosim'``: libcosim (libcosimpy) reading the package as
+        written (other packages are refused with the reason).
     master : {'jacobi', 'gauss-seidel'}
         Coupling algorithm (Ecos, libcosim: Jacobi only).
     step : float, optional
