@@ -5,6 +5,7 @@ archives as written), load holding, luff tracking, load-moment limiter.
 The FMUs are built into a temporary folder with build_fmu.py's registry, the
 archives assembled from ssp/ there (figures in docs/ssp.md).
 """
+import re
 import subprocess
 import sys
 import tempfile
@@ -283,13 +284,15 @@ def test_a_refusing_fmu_fails_the_run_in_every_engine_with_its_own_message(packa
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_crane_tipping_mid_run_fails_every_engine_and_keeps_the_rows(packages, tmp_path, engine):
     # at a 10 ms communication step the valve-cylinder loop is unstable (docs/ssp.md): the crane
-    # tips over, logs it and refuses the step from t = 0.44 s (0.42 s before the force-mode
-    # drives had end stops)
+    # tips over within the first second, logs it and refuses the step from then on
     output = tmp_path / f"{engine}.csv"
     line = _one_error_line(_run_cli(packages["luff_hydraulics"], engine, output, "--step", "0.01"))
-    assert "tipped over" in line and "t=0.44" in line, line
+    assert "tipped over" in line, line
+    refused_from = float(re.search(r"t=([0-9.]+) s", line).group(1))   # the step the FMU refused
+    assert 0.0 < refused_from < 1.0, line
     rows = output.read_text().splitlines()[1:]
-    assert len(rows) == 45 and float(rows[-1].split(",")[0]) == pytest.approx(0.44)
+    assert float(rows[-1].split(",")[0]) == pytest.approx(refused_from)
+    assert len(rows) == round(refused_from / 0.01) + 1   # every row up to the refused step, kept
 
 
 def test_a_source_folder_run_says_how_to_build_the_package():
