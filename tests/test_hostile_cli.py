@@ -112,8 +112,8 @@ def test_an_interrupted_sweep_writes_the_cases_it_finished(tmp_path, crane_fmu):
     out.mkdir()
     (out / "sweep.csv").write_text("an older sweep\n")
     p = cli("sweep", "--serial", "--boom-length", 8, 10, 12, 14, 16, "--luff-deg", 40, 50, 60, 70,
-            "--fmu", crane_fmu, "--out", out, "--no-progress", "--lift-duration", 2.0, cwd=tmp_path,
-            signal_after=8)
+            "--fmu", crane_fmu, "--out", out, "--no-progress", "--lift-duration", 10.0, cwd=tmp_path,
+            signal_after=5)
     if p.returncode == 0:
         pytest.skip("the sweep finished before the signal")     # machine much faster than ours
     assert p.returncode == 130, p.stderr
