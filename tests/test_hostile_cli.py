@@ -112,8 +112,8 @@ def test_an_interrupted_sweep_writes_the_cases_it_finished(tmp_path, crane_fmu):
     out.mkdir()
     (out / "sweep.csv").write_text("an older sweep\n")
     p = cli("sweep", "--serial", "--boom-length", 8, 10, 12, 14, 16, "--luff-deg", 40, 50, 60, 70,
-            "--fmu", crane_fmu, "--out", out, "--no-progress", "--lift-duration", 10.0, cwd=tmp_path,
-            signal_after=5)
+            "--load-mass", 1000, 2000, 3000, "--fmu", crane_fmu, "--out", out, "--no-progress",
+            "--lift-duration", 10.0, cwd=tmp_path, signal_after=6)
     if p.returncode == 0:
         pytest.skip("the sweep finished before the signal")     # machine much faster than ours
     assert p.returncode == 130, p.stderr
@@ -125,4 +125,25 @@ def test_an_interrupted_sweep_writes_the_cases_it_finished(tmp_path, crane_fmu):
         assert not (out / "sweep.csv").exists()           # no stale file left beside the message
     else:
         rows, _ = whole_rows(out / "sweep.csv")
-        assert f"{rows} of 20 cases written" in lines[0]
+        assert f"{rows} of 60 cases written" in lines[0]
+
+
+@pytest.fixture(scope="module")
+def tyres_ssp(tmp_path_factory):
+    from crane_cosim import ssp_packages
+    fmus = tmp_path_factory.mktemp("fmus")
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(fmus)], check=True,
+                   capture_output=True)
+    built = {p.stem: p for p in ssp_packages.build_all(fmus, tmp_path_factory.mktemp("ssp"))}
+    return built["tyres"]
+
+
+def test_a_full_disk_in_ssp_run_is_one_line_and_no_half_row(tmp_path, tyres_ssp):
+    limit = 1_000_000     # above every file the package extracts, below the 60 s result
+    p = cli("ssp", "run", tyres_ssp, "-o", "out.csv", "--no-progress", "--stop", 60, cwd=tmp_path,
+            preexec_fn=_file_size_limit(limit))
+    assert p.returncode == 1, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "File too large" in lines[0], p.stderr
+    rows, last = whole_rows(tmp_path / "out.csv")
+    assert rows > 1000 and last < 60.0 and (tmp_path / "out.csv").stat().st_size <= limit

@@ -66,6 +66,24 @@ if hasattr(signal, "SIGXFSZ"):
         pass
 
 
+def cut_back(file, good: int) -> None:
+    """Close ``file`` after a failed write and truncate it to ``good`` bytes (drops the
+    partly written line a failed flush leaves behind)."""
+    try:
+        fd = os.dup(file.fileno())
+    except (OSError, ValueError):
+        fd = None
+    try:
+        file.close()                  # its buffer may fail again: ignored
+    except OSError:
+        pass
+    if fd is not None:
+        try:
+            os.ftruncate(fd, good)
+        finally:
+            os.close(fd)
+
+
 class CsvWriteError(OSError):
     """Writing a result file failed; the file holds every whole row written before."""
 
@@ -102,20 +120,7 @@ class CsvWriter:
         self._good += len(line.encode())
 
     def _cut_back(self) -> None:
-        """Drop a partly written line (what the failed flush left behind)."""
-        try:
-            fd = os.dup(self._file.fileno())
-        except OSError:
-            fd = None
-        try:
-            self._file.close()                 # its buffer may fail again: ignored
-        except OSError:
-            pass
-        if fd is not None:
-            try:
-                os.ftruncate(fd, self._good)
-            finally:
-                os.close(fd)
+        cut_back(self._file, self._good)
 
     def write(self, row) -> None:
         """Append one row (a sequence of numbers in column order), flushed whole."""

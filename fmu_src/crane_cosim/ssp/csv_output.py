@@ -9,6 +9,8 @@ call on a line-buffered file, so an interrupted run leaves only complete rows.
 
 import numpy as np
 
+from ..results_csv import cut_back   # also sets SIGXFSZ to ignored: a size limit is EFBIG
+
 NUMPY_TYPES = {"Real": np.float64, "Integer": np.int64, "Enumeration": np.int64,
                "Boolean": np.bool_, "String": object}
 
@@ -70,9 +72,22 @@ class CsvResultWriter:
         self.path = path
         self.rows = []
         self._file = None
+        self._good = 0          # bytes of whole lines on disk
         if path is not None:
             self._file = open(path, "w", buffering=1, newline="")
-            self._file.write(",".join(["time"] + [_header(name) for name, _ in columns]) + "\n")
+            self._put(",".join(["time"] + [_header(name) for name, _ in columns]) + "\n")
+
+    def _put(self, line):
+        """Write one whole line; a failed write (disk full) is cut back to the last whole
+        row (crane_cosim.results_csv does the same for the other result files)."""
+        try:
+            self._file.write(line)
+            self._file.flush()
+        except OSError:
+            cut_back(self._file, self._good)
+            self._file = None
+            raise
+        self._good += len(line.encode())
 
     def write(self, time, values):
         """Append one row: ``time`` and a ``{column: value}`` dict."""
@@ -80,7 +95,7 @@ class CsvResultWriter:
         if self._file is not None:
             fields = [repr(float(time))] + [_format(value, type_name)
                                              for value, (_, type_name) in zip(row[1:], self.columns)]
-            self._file.write(",".join(fields) + "\n")
+            self._put(",".join(fields) + "\n")
         self.rows.append(row)
 
     def close(self):
