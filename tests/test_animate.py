@@ -34,12 +34,42 @@ def test_drawn_tip_and_load_are_the_results_own_positions(short_csv):
         assert g["pads"][:, 2] == pytest.approx(-np.array(q[:4]))
 
 
+def test_exaggerated_structure_keeps_the_load_where_the_result_has_it(short_csv):
+    """Deformations x 10 move the drawn tip, never the load (hung from the exaggerated tip it
+    would drop by 10 times the tip's dip and could be drawn below the ground)."""
+    r = read_csv(short_csv)
+    model = CraneModel({"load.mass": 3000.0})
+    k = len(r) - 1
+    q = [r[f"q[{i}]"][k] for i in range(18)]
+    g = frame_geometry(model, q, exaggerate=10.0)
+    load = [r[f"load.{a}"][k] for a in "xyz"]
+    tip_z = r["boom.tip.z"][k]
+    assert g["load"] == pytest.approx(load, abs=1e-9)
+    assert g["tip"][2] < tip_z - 0.5          # the boom's dip is drawn exaggerated
+
+
 def test_animate_writes_a_gif_with_one_frame_per_step_of_video(short_csv, tmp_path, capsys):
     gif = tmp_path / "lift.gif"
     assert main(["animate", str(short_csv), "--out", str(gif), "--fps", "4", "--no-mp4"]) == 0
     assert f"wrote {gif}" in capsys.readouterr().out
     im = Image.open(gif)
     assert im.format == "GIF" and im.n_frames == 7          # t = 0, 0.25, .., 1.5 s
+
+
+def test_animate_writes_an_mp4_beside_the_gif_where_ffmpeg_exists(short_csv, tmp_path):
+    """CI installs ffmpeg (.ci/run); the MP4 has the GIF's frames, as H.264."""
+    import json
+    import shutil
+    import subprocess
+
+    assert shutil.which("ffprobe"), "ffmpeg is not installed (.ci/run installs it)"
+    gif = tmp_path / "lift.gif"
+    assert main(["animate", str(short_csv), "--out", str(gif), "--fps", "4"]) == 0
+    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-show_entries",
+                            "stream=codec_name,nb_read_frames", "-of", "json", str(gif.with_suffix(".mp4"))],
+                           capture_output=True, text=True, check=True)
+    stream = json.loads(probe.stdout)["streams"][0]
+    assert stream["codec_name"] == "h264" and int(stream["nb_read_frames"]) == 7
 
 
 def test_animate_needs_coordinates(tmp_path, capsys):

@@ -4,8 +4,9 @@ Every frame is drawn from the result's own generalized coordinates ``q[0]..q[17]
 through the model's kinematic chain (:meth:`truck_crane.model.CraneModel` generators):
 chassis and outrigger pads (compressions q0..q3), the deflected boom (its mass points
 on the elastic line, q7/q8), the rope and the load (q9, q10, q13), slewing and luffing
-(q11, q12), telescoping (q15).  Elastic deformations are exaggerated (``--exaggerate``,
-default 10) and the factor is printed on the picture.  The support loads S0..S3 of the
+(q11, q12), telescoping (q15).  True scale by default; ``--exaggerate`` scales the
+structure's elastic deformations (the load stays at its true position) and the factor
+is printed on the picture.  The support loads S0..S3 of the
 result are drawn as bars beside the views, red while a support is lifted.
 
 The geometry (pad positions, boom foot, counterweight) comes from the parameters: the
@@ -44,13 +45,19 @@ def frame_geometry(model, q, exaggerate: float = 1.0) -> dict:
     Returns ``pads`` (4, 3) (z: the ground under the pad minus its compression),
     ``chassis`` (4, 3) the chassis corners above the pads, ``turntable`` (3,),
     ``boom`` (n, 3) foot to tip along the deflected elastic line, ``tip``, ``load``
-    and ``counterweight`` (3,).
+    and ``counterweight`` (3,).  ``exaggerate`` scales the structure's deformations
+    only: the load stays where the result has it, so that it is never drawn below the
+    ground or lifted early (hung from an exaggerated tip it would drop by the factor
+    times the tip's dip).
     """
     v = model.par
     qv = np.array(q, dtype=float)
     qv[list(ELASTIC)] *= exaggerate
     r, _, _ = model.eom.generators(qv, np.zeros(len(qv)), model.p)
     r = np.asarray(r).reshape(-1, 3)
+    if exaggerate != 1.0:
+        true, _, _ = model.eom.generators(np.asarray(q, dtype=float), np.zeros(len(qv)), model.p)
+        r[G_LOAD] = np.asarray(true).reshape(-1, 3)[G_LOAD]
     o, e1, e3 = r[G_ORIGIN], r[G_E1], r[G_E3]
     foot = o + v["boom.foot_x"] * e1 + v["boom.foot_z"] * e3
     pts = sorted((r[k] for k in BOOM_POINTS), key=lambda p: float(np.linalg.norm(p - foot)))
@@ -70,7 +77,7 @@ def _frames(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
 
 
 def animate(result: np.ndarray, out_path, parameters=None, fps: float = 10.0, speed: float = 1.0,
-            exaggerate: float = 10.0, title: str = "", mp4: bool = True) -> list[Path]:
+            exaggerate: float = 1.0, title: str = "", mp4: bool = True) -> list[Path]:
     """Write the animation to ``out_path`` (.gif) and, where ffmpeg exists, beside it as .mp4."""
     import matplotlib
 
@@ -101,7 +108,9 @@ def animate(result: np.ndarray, out_path, parameters=None, fps: float = 10.0, sp
     top = fig.add_axes([0.52, 0.1, 0.3, 0.78])
     bars = fig.add_axes([0.87, 0.1, 0.11, 0.78])
     heading = plot_title("Crane motion", title)
-    fig.suptitle(f"{heading}   (elastic deformations x {exaggerate:g})", fontsize=12)
+    scale = ("true scale" if exaggerate == 1.0 else
+             f"structure deformations x {exaggerate:g}, load at its true position")
+    fig.suptitle(f"{heading}   ({scale})", fontsize=12)
     side.set(xlim=(lo[0], hi[0]), ylim=(min(lo[2], -0.5), hi[2]), aspect="equal",
              xlabel="x [m] (forward)", ylabel="z [m]", title="side view")
     top.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), aspect="equal", xlabel="x [m]", ylabel="y [m] (left)",
@@ -185,8 +194,9 @@ def add_arguments(p):
                    help="the scenario the result came from (its parameters set the geometry; default AD-16)")
     p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
     p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second of video (default 1)")
-    p.add_argument("--exaggerate", type=float, default=10.0,
-                   help="factor on the elastic deformations drawn (default 10; 1: true scale)")
+    p.add_argument("--exaggerate", type=float, default=1.0,
+                   help="factor on the structure's elastic deformations drawn (default 1: true "
+                        "scale); the load is always drawn at its true position")
     p.add_argument("--no-mp4", action="store_true", help="GIF only, even where ffmpeg exists")
 
 
