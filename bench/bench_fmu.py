@@ -21,8 +21,9 @@ input table of all 14 inputs, fmpy's default recording of every output, for 10 m
   so), on its own default inputs with all its outputs recorded.
 
 RTF = simulated time / wall time (> 1 is faster than real time), with and without the
-start-up (extract, instantiate, initialize: static equilibrium included). The start-up
-column is timed on its own in a fresh process that imported only fmpy (and so numpy):
+start-up (extract, instantiate, initialize: static equilibrium included). Every run is
+a fresh process that imported only fmpy (and so numpy): the input table and start
+values come from the parent as files. The start-up column is timed on its own:
 extract, instantiate (the FMU's first imports) and initialize; a further run under
 ``python -X importtime`` breaks the FMU's imports down by package. Each figure is the
 best of ``--repeat`` fresh runs (the Python kernel: one run), as the machine's other
@@ -47,13 +48,11 @@ from fmpy import simulate_fmu, read_model_description, extract
 from fmpy.fmi2 import FMU2Slave
 fmu, t_end, h, what = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
 signal = start = None
-if what == "run":           # start-up is timed in a process that imported only fmpy
-    import dataclasses
-    from crane_cosim.fmu_run import input_table, start_values
-    from truck_crane.scenarios import table1_case
-    scenario = dataclasses.replace(table1_case(1, duration=t_end), output_interval=h)
-    signal = input_table(scenario)
-    start = start_values(scenario.parameters)
+if what == "run":           # the scenario's input table and start values, made by the parent:
+    import numpy as np      # this process imports nothing but fmpy (and numpy with it)
+    signal = np.load(sys.argv[5])
+    with open(sys.argv[6]) as f:
+        start = json.load(f)
 if what == "startup":
     mark = lambda phase: print("#phase", phase, file=sys.stderr, flush=True)   # for -X importtime
     t0 = time.perf_counter()
@@ -159,15 +158,27 @@ def bundled_library(fmu: Path) -> str:
 
 
 def child_env(env: dict | None) -> dict:
-    """The children's environment: one BLAS thread, and this tree's packages for the
-    scenario's input table (the same sources the FMUs were built from: NullCrane takes
-    the host's project modules when they are imported already)."""
-    path = os.pathsep.join([str(ROOT / "fmu_src")] + [p for p in [os.environ.get("PYTHONPATH")] if p])
-    return {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": path, **(env or {})}
+    """The children's environment: one BLAS thread."""
+    return {**os.environ, "OPENBLAS_NUM_THREADS": "1", **(env or {})}
 
 
-def child(fmu: Path, duration: float, h: float, what: str, env: dict | None = None) -> dict:
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(fmu), str(duration), str(h), what],
+def scenario_files(dest: Path, duration: float, h: float) -> list[str]:
+    """The default lift's input table (.npy) and start values (.json) for a child."""
+    import dataclasses
+    import numpy as np
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    from crane_cosim.fmu_run import input_table, start_values
+    from truck_crane.scenarios import table1_case
+    scenario = dataclasses.replace(table1_case(1, duration=duration), output_interval=h)
+    table, start = dest / f"input-{h:g}.npy", dest / "start.json"
+    np.save(table, input_table(scenario))
+    start.write_text(json.dumps(start_values(scenario.parameters)))
+    return [str(table), str(start)]
+
+
+def child(fmu: Path, duration: float, h: float, what: str, env: dict | None = None,
+          extra: list[str] = ()) -> dict:
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(fmu), str(duration), str(h), what, *extra],
                          capture_output=True, text=True, env=child_env(env))
     lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
     if out.returncode != 0 or not lines:
@@ -185,8 +196,9 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
-def best_run(fmu: Path, duration: float, h: float, what: str, env: dict, repeat: int) -> dict:
-    rs = [child(fmu, duration, h, what, env) for _ in range(repeat)]
+def best_run(fmu: Path, duration: float, h: float, what: str, env: dict, repeat: int,
+             extra: list[str]) -> dict:
+    rs = [child(fmu, duration, h, what, env, extra if what == "run" else []) for _ in range(repeat)]
     for r in rs:
         if abs(r["t_last"] - duration) > 1e-6 * max(duration, 1.0):
             raise RuntimeError(f"the run stopped at t = {r['t_last']} s, not {duration} s")
@@ -221,13 +233,14 @@ def main(argv=None) -> None:
               f"{'wall [s]':>8s} {'start-up':>8s} {'outputs':>7s}")
         print(f"{'':24s} {'':6s} {'':7s} {'start-up':>9s} {'':8s} {'':8s} {'[s]':>8s}")
         rtf, step_us, startups = {}, {}, {}
+        inputs = {h: scenario_files(Path(tmp), args.duration, h) for h in (0.01, 0.001)}
         for label, fmu, env, what in runs:
             repeat = 1 if "python" in label else max(args.repeat, 1)
             starts = [child(fmu, args.duration, 0.01, "startup", env) for _ in range(repeat)]
             startups[label] = {k: min(x[k] for x in starts) for k in starts[0]}
             for h in (0.01, 0.001):
                 try:
-                    r = best_run(fmu, args.duration, h, what, env, repeat)
+                    r = best_run(fmu, args.duration, h, what, env, repeat, inputs[h])
                 except RuntimeError as exc:
                     print(f"{label:24s} {h:6.3f}  failed: {exc}")
                     continue
