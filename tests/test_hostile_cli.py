@@ -147,3 +147,12 @@ def test_a_full_disk_in_ssp_run_is_one_line_and_no_half_row(tmp_path, tyres_ssp)
     assert len(lines) == 1 and "File too large" in lines[0], p.stderr
     rows, last = whole_rows(tmp_path / "out.csv")
     assert rows > 1000 and last < 60.0 and (tmp_path / "out.csv").stat().st_size <= limit
+
+
+@pytest.mark.parametrize("option, value", [("--step", "inf"), ("--step", "nan"), ("--step", "1e-12"),
+                                           ("--stop", "inf")])
+def test_ssp_run_refuses_steps_and_stop_times_it_cannot_run(tmp_path, tyres_ssp, option, value):
+    p = cli("ssp", "run", tyres_ssp, "-o", "out.csv", "--no-progress", option, value, cwd=tmp_path)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and lines[0].startswith("error:"), p.stderr
+    assert value in lines[0] or "steps" in lines[0]

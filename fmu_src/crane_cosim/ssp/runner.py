@@ -6,6 +6,7 @@ is exact, :math:`t_k = t_0 + k h` for :math:`k = 0 \\dots n` with
 accumulated.
 """
 
+import math
 import signal
 import threading
 
@@ -22,6 +23,10 @@ PROGRESS_MIN_STEPS = 500
 """Runs with fewer macro steps than this show no progress bar."""
 
 
+#: most communication steps of one run
+MAX_STEPS = 10_000_000
+
+
 def time_grid(start_time, stop_time, step_size):
     """Number of steps and the function giving :math:`t_k` on the exact grid.
 
@@ -35,11 +40,13 @@ def time_grid(start_time, stop_time, step_size):
     time_at : callable
         ``time_at(k) = start_time + k * step_size``.
     """
-    if not step_size or step_size <= 0:
-        raise SSPError(f"step size {step_size!r} must be positive")
-    if stop_time is None or stop_time <= start_time:
-        raise SSPError(f"stop time {stop_time!r} must be greater than the start time {start_time!r}")
+    if not (step_size and step_size > 0 and math.isfinite(step_size)):
+        raise SSPError(f"step size {step_size!r} must be positive and finite")
+    if stop_time is None or not math.isfinite(stop_time) or stop_time <= start_time:
+        raise SSPError(f"stop time {stop_time!r} must be finite and greater than the start time {start_time!r}")
     ratio = (stop_time - start_time) / step_size
+    if ratio > MAX_STEPS:      # every step's row is kept in memory
+        raise SSPError(f"{ratio:.3g} steps of {step_size!r} s to {stop_time!r} s; at most {MAX_STEPS:.0e}")
     n_steps = round(ratio)
     if abs(ratio - n_steps) > 1e-9 * max(1.0, ratio):
         raise SSPError(f"stop time {stop_time!r} is not start time {start_time!r} plus a whole number "
