@@ -8,6 +8,7 @@ from truck_crane.simulator import CraneSimulator
 
 NO_DAMPING = {"ground.damping": 0, "outrigger.damping": 0, "chassis.damping_beta": 0,
               "bearing.damping_beta": 0, "boom.damping_beta": 0, "luff.cylinder_damping": 0,
+              "chassis.damping_ratio": 0, "bearing.damping_ratio": 0, "boom.damping_ratio": 0,
               "hoist.damping_ratio": 0, "load.ground_damping": 0, "slew.friction_torque": 0,
               "slew.viscous": 0, "luff.friction_torque": 0, "telescope.friction_force": 0,
               "hoist.friction_force": 0,

@@ -109,9 +109,11 @@ def test_build_into_other_directory(tmp_path, monkeypatch):
     assert path.parent == tmp_path and path.is_file()
 
 
-def run(backend, t_end=3.0, h=0.01):
+def run(backend, t_end=3.0, h=0.01, C_modal=None):
     sim = CraneSimulator({"hoist.mode": 2}, backend=backend)
     sim.initialize()
+    if C_modal is not None:
+        sim.model.C_modal[...] = C_modal    # the native stepper reads this array
     rows = [sim.outputs().copy()]
     sim.set_input("hoist.speed_cmd", 0.25)
     for _ in range(round(t_end / h)):
@@ -122,7 +124,12 @@ def run(backend, t_end=3.0, h=0.01):
 
 @pytest.mark.slow
 def test_hoisting_run_same_on_both_backends():
-    a, b = run("native"), run("python")
+    # the structural damping matrix comes from a finite-difference linearization, which
+    # the two kernels give alike to about 1e-10 (test below); here both integrate with
+    # the same one, so only the stepping is compared
+    sim = CraneSimulator({"hoist.mode": 2}, backend="python")
+    sim.initialize()
+    a, b = run("native", C_modal=sim.model.C_modal), run("python")
     scale = np.maximum(np.max(np.abs(b), axis=0), 1e-12)
     err = np.max(np.abs(a - b), axis=0) / scale
     assert np.max(err) <= RTOL_SIM, np.argmax(err)
@@ -137,3 +144,13 @@ def test_auto_falls_back_to_python_without_library(monkeypatch, caplog):
     assert "native crane kernel not available" in caplog.text
     with pytest.raises(OSError, match="TRUCK_CRANE_NATIVE_BUILD"):
         load_kernels("native")
+
+
+def test_structural_damping_matrix_same_on_both_backends():
+    Cs = []
+    for backend in ("native", "python"):
+        sim = CraneSimulator({"hoist.mode": 2}, backend=backend)
+        sim.initialize()
+        Cs.append(sim.model.C_modal.copy())
+    assert np.abs(Cs[0]).max() > 0
+    assert np.abs(Cs[0] - Cs[1]).max() <= 1e-9 * np.abs(Cs[1]).max()

@@ -42,13 +42,13 @@ def test_table1_case1_within_10_percent_of_paper(report):
     assert len(n["table1"]["targets"]) == 10 and len(n["table1"]["readings"]) == 6
 
 
-def test_modal_damping_within_the_stated_ranges_on_outriggers(report):
+def test_modal_damping_within_the_stated_ranges_on_outriggers_and_tyres(report):
     _, n = report
-    tables = {k: v for k, v in n["modes"]["modal_damping"].items() if k.startswith("outriggers")}
-    assert len(tables) == 2
+    tables = n["modes"]["modal_damping"]
+    assert len(tables) == 3 and any(k.startswith("tyres") for k in tables)
     for label, rows in tables.items():
         kinds = [r["kind"] for r in rows]
-        assert kinds.count("slewing bearing") == 1 and kinds.count("structural") >= 8, label
+        assert kinds.count("slewing bearing") == 1 and kinds.count("structural") >= 7, label
         for r in rows:
             assert r["f"] < 100.0
             if r["kind"] == "slewing bearing":

@@ -53,7 +53,8 @@ def test_tiny_sub_step_warns_once_naming_the_parameter(caplog):
     with caplog.at_level(logging.WARNING, logger="truck_crane.substep"):
         h, cause = chosen({"bearing.stiffness": 1e12})
     records = [r for r in caplog.records if r.name == "truck_crane.substep"]
-    assert cause == "bearing.stiffness" and h < 1e-5
+    # the bearing mode itself (c14 = 1e12 N m/rad): under the 0.5 ms warning threshold
+    assert cause == "bearing.stiffness" and h < 5e-4
     assert len(records) == 1
     assert "bearing.stiffness = 1e+12" in records[0].getMessage() and f"{h * 1e3:.3g} ms" in records[0].getMessage()
 

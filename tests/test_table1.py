@@ -31,9 +31,10 @@ def test_paper_case1_calibrated_within_10_percent(targets):
         assert t["role"] == "calibrated" and abs(t["error"]) <= 0.10, (k, t)
 
 
-# Case II predictions that the model does not meet (measured -15.3 %, -16.3 %, -17.4 %,
-# +18.1 %; validation.md section 1.1): strict, so a change that meets them shows.
-UNMET = {"q8 max, case II", "q8 max ratio II/I", "q8 amplitude ratio II/I",
+# Case II predictions that the model does not meet (measured -15.8 %, -18.0 %, +16.1 %
+# with the per-mode structural damping; validation.md section 1.1): strict, so a change
+# that meets them shows.
+UNMET = {"q8 max ratio II/I", "q8 amplitude ratio II/I",
          "boom length / max deflection, case II"}
 
 

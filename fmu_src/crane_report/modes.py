@@ -184,10 +184,16 @@ all modes of the free coordinates with the coordinate of the largest kinetic sha
 Damping ratio of every mode below 100 Hz, from the eigenvalues lambda of the damped
 first-order linearization about the static state (`truck_crane.linearize.damped_modes`:
 zeta = -Re(lambda) / |lambda|), with the coordinate of the largest kinetic share. The
-dampers are the ones the model has (stiffness-proportional damping of chassis, boom and
-bearing, support and luffing-cylinder dampers, rope damping); their values were chosen
-so that every structural mode lies within 1-10 % of critical and the slewing-bearing
-mode within 2-5 %. The load sway modes are a rigid-body pendulum: nothing structural
+dampers are the ones the model has: the structural damping per mode of chassis, bearing
+and boom, and the viscous support (ground and outrigger, or tyre), luffing-cylinder and
+rope dampers. The structural damping states one ratio of critical per element group
+(`chassis.damping_ratio`, `bearing.damping_ratio`, `boom.damping_ratio`): a mode of the
+static state at the start gets each group's ratio in proportion to the share of its
+strain energy that group holds (damping matrix C = M Phi diag(2 zeta_i omega_i) Phi^T M
+over the mass-normalized modes Phi), so no mode gets more than the largest group ratio
+from the structure, whatever its frequency. The values were chosen so that every
+structural mode lies within 1-10 % of critical and the slewing-bearing mode within
+2-5 %, on outriggers and on tyres. The load sway modes are a rigid-body pendulum: nothing structural
 damps them (air drag is not modelled), so they are listed but not judged.
 
 {_damping_markdown(damping)}

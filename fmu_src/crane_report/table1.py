@@ -128,16 +128,19 @@ def light_bearing_damping(ctx: Context, ratio: float = 0.01) -> dict:
     ``ratio`` of critical (below the 2-5 % the parameters keep): how much the paper's
     case II depends on that damping."""
     base = paper_case(1).parameters
-    beta0 = PARAMETERS["bearing.damping_beta"].value
+    r0 = PARAMETERS["bearing.damping_ratio"].value
     zeta0 = bearing_mode_damping(base)
-    beta = beta0 * ratio / zeta0               # the ratio is proportional to beta
-    over = {"bearing.damping_beta": beta}
+    # the mode's ratio is linear in bearing.damping_ratio (the per-mode share), plus what
+    # the other dampers give it
+    zeta_none = bearing_mode_damping(dict(base, **{"bearing.damping_ratio": 0.0}))
+    r = max(r0 * (ratio - zeta_none) / (zeta0 - zeta_none), 0.0)
+    over = {"bearing.damping_ratio": r}
     zeta = bearing_mode_damping(dict(base, **over))
     fit = calibrate(base=over, log=lambda *a: None)
     fitted = dict(over, **stiffness_overrides(fit["boom.EI_vertical"], fit["bearing.stiffness"]))
     runs = {c: ctx.run(f"paper_case{i}_light_bearing", paper_case(i, fit["hoist_speed"], **fitted))
             for i, c in ((1, "I"), (2, "II"))}
-    return {"beta": beta, "zeta": zeta, "zeta_default": zeta0, "fit": fit, "targets": paper_targets(runs)}
+    return {"bearing_ratio": r, "zeta": zeta, "zeta_default": zeta0, "fit": fit, "targets": paper_targets(runs)}
 
 
 def _pct(x):
@@ -274,11 +277,11 @@ the rise of the 0.9 Hz bearing mode, which the parameters damp at
 {100 * light['zeta_default']:.1f} % of critical (inside the 2-5 % of the modal damping
 table, section "Natural frequencies"). How much case II depends on that damping:
 the whole procedure repeated (calibration on case I, then case II predicted) with the
-bearing mode at {100 * light['zeta']:.1f} % (`bearing.damping_beta` =
-{g(light['beta'], 3)} s; fitted EI_v {g(light['fit']['boom.EI_vertical'], 3)} N m2, c14
+bearing mode at {100 * light['zeta']:.1f} % (`bearing.damping_ratio` =
+{g(light['bearing_ratio'], 3)}; fitted EI_v {g(light['fit']['boom.EI_vertical'], 3)} N m2, c14
 {g(light['fit']['bearing.stiffness'], 3)} N m/rad, hoist speed {g(light['fit']['hoist_speed'], 3)} m/s):
 
-{md_table(["target", "paper", "model", "error", "model, bearing mode at 1 %", "error", "tolerance"], lrows)}
+{md_table(["target", "paper", "model", "error", f"model, bearing mode at {100 * light['zeta']:.1f} %", "error", "tolerance"], lrows)}
 
 The paper's case II depends visibly on a damping the paper does not state (compare the
 two error columns); the defaults keep the 2-5 % bound for a slewing bearing rather

@@ -8,16 +8,18 @@ import numpy as np
 from .model import N_Q, CraneModel
 
 
-def stiffness_and_mass(model: CraneModel, x0: np.ndarray, coords=None, h: float = 1e-7):
+def stiffness_and_mass(model: CraneModel, x0: np.ndarray, coords=None, h: float = 1e-7, evaluate=None):
     """K = -d(Q - h)/dq and M at x0, restricted to ``coords`` (default: free coordinates).
 
     Contacts keep the state they have at x0 (a support in contact stays a spring).
+    ``evaluate`` replaces ``model.evaluate`` (same signature and diagnostics).
     """
     coords = model.drives.free if coords is None else np.asarray(coords)
     u = np.zeros(14)
+    evaluate = evaluate or model.evaluate
 
     def force(x):
-        _, d = model.evaluate(x, u, diagnostics=True)
+        _, d = evaluate(x, u, diagnostics=True)
         return d["Q"] - d["h"]
 
     K = np.empty((len(coords), len(coords)))
@@ -26,7 +28,7 @@ def stiffness_and_mass(model: CraneModel, x0: np.ndarray, coords=None, h: float 
         xp[c] += h
         xm[c] -= h
         K[:, j] = -(force(xp) - force(xm))[coords] / (2 * h)
-    _, d = model.evaluate(x0, u, diagnostics=True)
+    _, d = evaluate(x0, u, diagnostics=True)
     M = d["M"][np.ix_(coords, coords)]
     return 0.5 * (K + K.T), M, coords
 

@@ -109,6 +109,9 @@ class CraneModel:
         # q8 of the static state without the load (the paper's zero of q8): set by the
         # simulator's initialization, read by the output boom.dip_vertical_paper
         self.q8_unloaded = 0.0
+        # structural damping per mode (truck_crane.modal_damping), filled in place by the
+        # simulator's initialization from the static state; the native stepper reads it
+        self.C_modal = np.zeros((N_Q, N_Q))
         self.p = kinematic_vector(v, self.eom.P_NAMES)
         # constant mass matrix of the chassis grillage (its points move linearly in q)
         m_ch, _, J_ch = self.eom.chassis(np.zeros(N_Q), self.p)
@@ -212,8 +215,9 @@ class CraneModel:
         _, dPhi = eom.dissipation(q, qd, self.p)
         lc, dlc, _ = eom.cylinder(q, self.p)
         vel = (Jf @ qd).reshape(N_GEN, 3)
-        Q = -dV - dPhi
-        p_diss = float(qd @ dPhi)
+        Cqd = self.C_modal @ qd
+        Q = -dV - dPhi - Cqd
+        p_diss = float(qd @ dPhi) + float(qd @ Cqd)
         p_in = 0.0
         stored = 0.0
         # supports S0..S3 (unilateral, paper's q0..q3)

@@ -205,7 +205,7 @@ def _check_layout(layout) -> None:
 
 # ---- the whole communication step in C ----------------------------------------------
 _NQ, _NX, _NU, _NOUT = 18, 40, 14, 79
-_ABI = 10                    # CRANE_STEP_ABI of native_src/crane_step.h
+_ABI = 11                    # CRANE_STEP_ABI of native_src/crane_step.h
 #: crane_advance result codes (crane_step.h): < 0 failed step, >= 0 success flags
 ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT = -1, -2, -3
 ADVANCE_TIPPED, ADVANCE_OUTPUTS_NAN = 1, 2
@@ -218,6 +218,7 @@ class _CraneModel(ctypes.Structure):
 
     _fields_ = [
         ("p", ctypes.c_void_p), ("W", ctypes.c_void_p), ("M_chassis", ctypes.c_void_p),
+        ("C_modal", ctypes.c_void_p),
         ("lo", _D18), ("hi", _D18), ("accel", _D18),
         ("tau", ctypes.c_double), ("hoist_max_accel", ctypes.c_double),
         ("rope_min", ctypes.c_double), ("rope_max", ctypes.c_double),
@@ -342,6 +343,11 @@ class NativeStepper:
         self._M_ch = np.array(model.M_chassis, dtype=np.float64, order="C")
         c = _CraneModel()
         c.p, c.W, c.M_chassis = _ptr(self._p), _ptr(self._W), _ptr(self._M_ch)
+        # not a copy: the simulator's initialization fills the model's array in place
+        if not (model.C_modal.flags.c_contiguous and model.C_modal.dtype == np.float64):
+            raise ValueError("CraneModel.C_modal must be a C-contiguous float64 array")
+        self._C = model.C_modal
+        c.C_modal = _ptr(self._C)
         for i, (lo, hi) in model.limits.items():
             c.lo[i], c.hi[i] = lo, hi
         for i, a in model.accel.items():

@@ -29,7 +29,7 @@ def table1_case(case: int, duration: float = 10.0, **overrides) -> Scenario:
 # velocity step at t = 0 (its assumed q13(t), every velocity zero at t = 0). The paper
 # does not state the hoist speed; PAPER_HOIST_SPEED is fitted on case I together with
 # the boom and bearing stiffnesses (truck_crane.calibration).
-PAPER_HOIST_SPEED = 0.74    # m/s, calibrated (see calibration.py)
+PAPER_HOIST_SPEED = 0.657   # m/s, calibrated (see calibration.py)
 PAPER_DURATION = 5.0        # s: the winch runs throughout (3.4 s of drive operation in the text)
 PAPER_STEP_TIME = 0.005     # s: drive.time_constant of the paper runs; with hoist.max_accel
                             # 100 m/s2 the winch is within 1 % of its speed after about 25 ms, a step

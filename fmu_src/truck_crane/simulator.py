@@ -15,6 +15,7 @@ from .model import FORCE, I_ED, I_EI, I_LU, KINEMATIC, N_Q, N_X, ROPE_MIN, Crane
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
 from .substep import choose_sub_step, warn_if_tiny
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
+from .modal_damping import modal_damping_matrix
 from .statics import initial_state, unloaded_static_state
 
 SIDES = ((0, 1), (2, 3), (0, 2), (1, 3))     # front, rear, left, right support pairs
@@ -76,6 +77,9 @@ class CraneSimulator:
         self.model.q8_unloaded = float(unloaded[8])
         if fast is not None:
             fast.set_q8_unloaded(self.model.q8_unloaded)
+        # structural damping per mode, from the modes of this static state
+        self.model.C_modal[...] = 0.0
+        self.model.C_modal[...] = modal_damping_matrix(self.model, self.x, fast.evaluate if fast else None)[0]
         # the RK4 sub-step from every contact state the run can enter (truck_crane.substep)
         self.sub_step, self.sub_step_cause = choose_sub_step(self.model, self.x, fast)
         warn_if_tiny(self.sub_step, self.sub_step_cause, self.model.par)

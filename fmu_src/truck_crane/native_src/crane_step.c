@@ -234,6 +234,12 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
     for (i = 0; i < NQ; i++)
         Q[i] = -dV[i] - dPhi[i];
     p_diss = dot(NQ, qd, dPhi);
+    /* structural damping per mode (truck_crane.modal_damping): Q -= C qd */
+    for (i = 0; i < NQ; i++) {
+        const double cq = dot(NQ, m->C_modal + i * NQ, qd);
+        Q[i] -= cq;
+        p_diss += qd[i] * cq;
+    }
 
     /* supports S0..S3 (unilateral, q0..q3) */
     for (i = 0; i < 4; i++) {

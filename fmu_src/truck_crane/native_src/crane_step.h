@@ -9,7 +9,7 @@
 #ifndef CRANE_STEP_H
 #define CRANE_STEP_H
 
-#define CRANE_STEP_ABI 10
+#define CRANE_STEP_ABI 11
 
 #define CRANE_NQ 18            /* generalized coordinates */
 #define CRANE_NX 40            /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -28,6 +28,7 @@ typedef struct crane_model {
     const double *p;           /* kinematic vector, P_NAMES order (model.kinematic_vector) */
     const double *W;           /* CRANE_NGEN x CRANE_NGEN moment matrix (CraneModel.W) */
     const double *M_chassis;   /* CRANE_NQ x CRANE_NQ constant chassis mass matrix */
+    const double *C_modal;     /* CRANE_NQ x CRANE_NQ structural damping per mode (CraneModel.C_modal) */
     /* drives */
     double lo[CRANE_NQ], hi[CRANE_NQ], accel[CRANE_NQ];   /* CraneModel.limits / .accel */
     double tau;                /* drive.time_constant */
