@@ -75,16 +75,29 @@ CORNERS = (
 )
 
 
+def on_sub_step_grid(scenario, h: float):
+    """The scenario with its output interval cut to the sub-step h (dividing the run):
+    the peaks are then read at every point the integrator computes, the same points
+    for a run and its 10x finer reference, whatever phase a coarse output grid would
+    meet a fast oscillation at (a stiff rope chatters at 50-150 Hz)."""
+    n = max(int(round(scenario.duration / scenario.output_interval)), math.ceil(scenario.duration / h - 1e-9))
+    return replace(scenario, output_interval=scenario.duration / n)
+
+
 def corner_study(label, over, factory, duration, log=print) -> dict:
-    """Peaks at the simulator's own sub-step against a reference at a tenth of it."""
+    """Peaks at the simulator's own sub-step against a reference at a tenth of it, both
+    read at every sub-step of the run; and the rope-force peak as the scenario's own
+    output grid samples it."""
     sc = factory(duration=duration, **over)
     sim = CraneSimulator(sc.parameters)
     sim.initialize()
     h, cause = sim.sub_step, sim.sub_step_cause
+    fine = on_sub_step_grid(sc, h)
     t0 = time.perf_counter()
-    a = run_with_sub_step(sc, h)
+    a = run_with_sub_step(fine, h)
     t1 = time.perf_counter()
-    b = run_with_sub_step(sc, h / 10)
+    b = run_with_sub_step(fine, h / 10)
+    coarse = run_with_sub_step(sc, h)
     log(f"  corner {label}: sub-step {h * 1e3:.3g} ms in {t1 - t0:.1f} s, reference in {time.perf_counter() - t1:.1f} s")
     dev = {}
     for n in CORNER_KEYS:
@@ -92,8 +105,11 @@ def corner_study(label, over, factory, duration, log=print) -> dict:
         if pb > 0:
             dev[n] = abs(pa / pb - 1)
     worst = max(dev, key=dev.get)
+    rope_peak = float(np.abs(b["rope.force"]).max())
     return {"sub_step": h, "cause": cause, "dev": dev, "worst": worst, "worst_dev": dev[worst],
-            "max_dev_without_rope": max(v for k, v in dev.items() if k != "rope.force")}
+            "max_dev_without_rope": max(v for k, v in dev.items() if k != "rope.force"),
+            "output_interval": sc.output_interval, "rope_peak": rope_peak,
+            "rope_peak_on_output_grid": float(np.abs(coarse["rope.force"]).max())}
 
 
 def section_convergence(ctx: Context) -> Section:
@@ -108,7 +124,8 @@ def section_convergence(ctx: Context) -> Section:
     corners = {c[0]: corner_study(*c[:4], log=ctx.log) for c in CORNERS if ctx.short is False or not c[4]}
     numbers["corners"] = corners
     crows = [[k, f"{c['sub_step'] * 1e3:.3g}", f"`{c['cause']}`", f"{100 * c['worst_dev']:.2f} % ({c['worst']})",
-              f"{100 * c['max_dev_without_rope']:.2f} %"] for k, c in corners.items()]
+              f"{100 * c['max_dev_without_rope']:.2f} %",
+              f"{c['rope_peak'] / 1e3:.4g} / {c['rope_peak_on_output_grid'] / 1e3:.4g}"] for k, c in corners.items()]
     subs3 = [c[1] for c in cols3[:len(MAX_STEPS)]]
     if len(set(round(h, 12) for h in subs3)) == 1:
         case3_note = (f"with the load on its ground contact the stability bound is {subs3[0] * 1e3:.3g} ms, "
@@ -139,22 +156,33 @@ contact state a run can enter (`truck_crane.substep`): 80 % of RK4's stability
 limit over the linearized modes at the start and, for runs that start with the load on
 the ground, at the static state with the load hanging on the taut rope; the same for
 the hook load's bounce on the rope (at the shortest rope, where it is stiffest) and on
-the ground contact, which a lift-off from the ground also resolves (h |lambda| <= 0.5 for
-the rope, 0.8 for the contact),
-not only keeps stable; a drive's speed follower bounds it too. Each corner is run in the scenario that enters the state it
+the ground contact, which a lift-off from the ground also resolves (h |lambda| <= 0.35 for
+the rope, 0.8 for the contact), not only keeps stable; the rope mode of a hanging load
+(h |lambda| <= 0.5) and, under an impact load, the boom and bearing modes (0.5) are
+resolved too; a drive's speed follower bounds it too. Each corner is run in the scenario that enters the state it
 stiffens, at the sub-step the simulator chooses, against a reference at a tenth of it
-(peaks of {", ".join(CORNER_KEYS)}){" — the stiffest corners in the full report only" if ctx.short else ""}:
+(peaks of {", ".join(CORNER_KEYS)}, read at every sub-step of the run, the same
+points in both){" — the stiffest corners in the full report only" if ctx.short else ""}:
 
-{md_table(["corner", "sub-step [ms]", "limited by", "largest peak change vs 10x finer", "without rope.force"], crows)}
+{md_table(["corner", "sub-step [ms]", "limited by", "largest peak change vs 10x finer", "without rope.force",
+           "rope.force peak [kN]: every sub-step / scenario's output grid"], crows)}
 
-A stiff rope (EA of 1e9 N and more) on a load that the slack-rope lift yanks off the
-ground chatters: the rope goes slack and taut again at its own frequency (about 50 Hz),
-faster than the 10 ms output interval, so the sampled peak of `rope.force` depends on
-the phase at which the output grid meets the chatter; the positions, the boom and
-bearing and the support forces converge there too (last column). A hanging load's
-rope mode is kept stable but not resolved (the sub-step of the default tight lift is
-not cut for it): with EA = 1e9 N the tight lift's rope-force peak is
-{100 * corners["hoist.rope_EA = 1e9, tight lift"]["dev"]["rope.force"]:.2g} % off the finer run's. Stiffnesses at the
+The peak of a force is its largest value over time, so it is read at every point the
+integrator computes: a stiff rope (EA of 1e9 N and more) on a load that the slack-rope
+lift yanks off the ground chatters, going slack and taut again at its own frequency
+(50 Hz at 1e9 N, 150 Hz at 1e10 N). On the scenarios' 10 ms output grid (one sample per
+period or less) the sampled `rope.force` "peak" depends on the phase at which the grid
+meets the chatter, which a change of sub-step moves: that read 5 % between the sub-step
+and a 10x finer one at EA = 1e9 N, for a run whose peak had converged. The sub-step
+resolves the rope mode (h |lambda| <= 0.35 for a lift-off, 0.5 for a hanging load; the
+defaults' rope mode is below both at 5 ms) and, under the impact load of paper case II,
+the boom and bearing modes (h |lambda| <= 0.5; at EI = 1e12 N m^2 the boom mode is near
+400 Hz). The last column shows how much a coarse
+output grid under-reports such a peak: with EA = 1e9 N the slack lift's rope force
+reaches {corners["hoist.rope_EA = 1e9, slack lift"]["rope_peak"] / 1e3:.4g} kN, the 10 ms
+grid shows {corners["hoist.rope_EA = 1e9, slack lift"]["rope_peak_on_output_grid"] / 1e3:.4g} kN:
+who needs such peaks from the FMU sets a communication step that resolves them.
+Stiffnesses at the
 top of their allowed ranges force sub-steps of microseconds (a beam EI of 1e13 N m^2,
 a bearing tilt stiffness of 1e12 N m/rad, a contact damping of 1e9 N s/m); the
 simulator then logs one warning naming the parameter and the sub-step.

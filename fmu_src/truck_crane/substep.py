@@ -33,8 +33,11 @@ from .model import ELASTIC, ROPE_MIN, CraneModel
 log = logging.getLogger(__name__)
 
 STABILITY_MARGIN = 0.8   # at 80 % of RK4's stability limit: room for contact changes
-# h |lambda| of the modes a lift-off from the ground excites hard (report, section 4)
-RESOLUTION = {"hoist.rope_EA": 0.5, "contact": 0.8}
+# h |lambda| of the modes a run excites hard (report, section 4): the rope and contact
+# modes of a lift-off from the ground; the rope mode of a hanging load (the hoist start
+# rings it); the boom and bearing modes under an impact load; peaks then within 1 % of
+# a 10x finer step (read at every sub-step)
+RESOLUTION = {"hoist.rope_EA": 0.35, "contact": 0.8, "rope_hanging": 0.5, "impact": 0.5}
 TINY = 5e-4              # s: a sub-step below this is reported once, with its cause
 
 # coordinate whose mode limits the step -> the parameters that set its stiffness
@@ -83,6 +86,9 @@ def impact_modes(model: CraneModel, x0: np.ndarray) -> list[tuple[np.ndarray, st
         c_start = 2.0 * v["hoist.damping_ratio"] * math.sqrt(k_start * m)
         out.append((_oscillator_roots(m, 2.0 * v["hoist.damping_ratio"] * math.sqrt(k_min * m), k_min),
                     "hoist.rope_EA", on_ground))
+        if not on_ground:
+            # the hanging load's rope mode near the start length, which the hoist rings
+            out.append((_oscillator_roots(m, c_start, k_start), "rope_hanging", True))
     k_g, c_g = v["load.ground_stiffness"], v["load.ground_damping"]
     if c_g * c_g > 4 * m * k_g:
         key = "load.ground_damping"              # overdamped: the damper's root -c/m limits
@@ -111,8 +117,12 @@ def choose_sub_step(model: CraneModel, x0: np.ndarray, fast=None) -> tuple[float
     """(sub-step [s], the parameter that limits it) for a run starting at x0; ``fast``:
     the model's native stepper or None."""
     v = model.par
-    lam, causes = _modes(model, x0, fast)
-    lam, causes = list(lam), [_name(model, c) for c in causes]
+    lam, coords = _modes(model, x0, fast)
+    lam, causes = list(lam), [_name(model, c) for c in coords]
+    # an impact load (lift case 4: released at t = 0 at the boom tip) rings the boom and
+    # bearing modes hard: resolved, not only kept stable
+    impact = int(v["load.lift_case"]) == 4
+    resolve_start = [RESOLUTION["impact"] if impact and c in (7, 8, 14) else math.inf for c in coords]
     if int(v["load.lift_case"]) in (2, 3) and model.hoist_mode == ELASTIC:
         hang = hanging_state(model)
         if hang is not None:
@@ -125,10 +135,13 @@ def choose_sub_step(model: CraneModel, x0: np.ndarray, fast=None) -> tuple[float
     resolve = []                                    # impact modes: h |lambda| to resolve them
     for i, (roots, key, resolved) in enumerate(impact_modes(model, x0)):
         lam += list(roots)
-        causes += [key] * len(roots)
-        r = RESOLUTION["hoist.rope_EA" if i == 0 and model.hoist_mode == ELASTIC else "contact"]
+        causes += ["hoist.rope_EA" if key == "rope_hanging" else key] * len(roots)
+        if key == "rope_hanging":
+            r = RESOLUTION["rope_hanging"]
+        else:
+            r = RESOLUTION["hoist.rope_EA" if i == 0 and model.hoist_mode == ELASTIC else "contact"]
         resolve += [r if resolved else math.inf] * len(roots)
-    resolve = np.array([math.inf] * (len(lam) - len(resolve)) + resolve)
+    resolve = np.array(resolve_start + [math.inf] * (len(lam) - len(resolve) - len(resolve_start)) + resolve)
     lam = np.asarray(lam, dtype=complex)
     bound = np.minimum(STABILITY_MARGIN * rk4_step_limits(lam), resolve / np.maximum(np.abs(lam), 1e-300))
     i = int(np.argmin(bound))
