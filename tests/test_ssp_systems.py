@@ -228,8 +228,8 @@ def _lifted(r):
 
 @pytest.mark.parametrize("system", ["load_limiter", "tyres"])
 def test_limiter_on_keeps_the_supports_down(results, system):
-    # measured (docs/ssp.md): outriggers min fraction 0.089, boom stopped at 1.217 rad;
-    # tyres 0.109, stopped at 1.219 rad
+    # measured (docs/ssp.md): outriggers min fraction 0.112, boom stopped at 1.219 rad;
+    # tyres 0.119, stopped at 1.219 rad
     r = results[system, None, "fmpy"]
     assert np.asarray(r["Controller.limiter.active"], float).max() > 0.5, "the limiter never tripped"
     assert _min_support_fraction(r) > LIMITER_THRESHOLD
@@ -238,7 +238,8 @@ def test_limiter_on_keeps_the_supports_down(results, system):
 
 
 def test_limiter_off_lets_a_support_lift_off(results):
-    # measured: the front supports lift off around t = 12.8-13.7 s, the crane settles back
+    # measured: the front supports lift off around t = 12.6-13.0 s, the crane settles back
+    # (9.1 t: with 9 t the per-mode damping left the least support force at 139 N)
     r = results["load_limiter", "limiter_off", "fmpy"]
     assert _lifted(r)
     assert _min_support_fraction(r) == pytest.approx(0.0, abs=1e-9)
