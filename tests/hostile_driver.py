@@ -315,9 +315,16 @@ def main(argv):
     suite, fmu = argv[1], argv[2]
     unzipped = extract(fmu)
     md = read_model_description(fmu)
-    host = Host(md, unzipped)
+    host = Host(md, unzipped) if suite != "unbundled" else None
     if suite == "parameters":
         parameter_cases(host)
+    elif suite == "unbundled":     # the FMU's own physics package deleted from resources/
+        import shutil
+        shutil.rmtree(os.path.join(unzipped, "resources", argv[3]))
+        host = Host(md, unzipped, "unbundled")
+        host.start()
+        host.call("doStep", 0.0, 0.01)
+        emit(host.record("unbundled"))
     elif suite == "lifecycle":
         lifecycle_cases(host)
     elif suite == "states":

@@ -101,3 +101,11 @@ def test_calls_out_of_order_or_of_the_wrong_kind_are_refused(hostile_fmus, name,
     assert by_case["lifecycle:fixed_value_kept"]["kept"]
     assert by_case["lifecycle:recover_by_state"]["worst"] == FMI_OK
     assert by_case["lifecycle:recover_by_reset"]["worst"] == FMI_OK
+
+
+@pytest.mark.parametrize("name, package", [("TruckCrane", "truck_crane"), ("LuffHydraulics", "crane_parts")])
+def test_an_fmu_without_its_bundled_physics_refuses_the_hosts_copy(hostile_fmus, name, package, tmp_path):
+    # the host can import the project's packages (PYTHONPATH): the FMU must not use them
+    (record,) = drive("unbundled", hostile_fmus[name], package, cwd=tmp_path)
+    assert record["worst"] == FMI_DISCARD, record
+    assert any(f"{package}" in m and "not bundled in this FMU" in m for m in record["errors"]), record
