@@ -72,3 +72,42 @@ def test_gravity_below_its_minimum_is_refused_with_its_range(g):
     with pytest.raises(ParameterError, match=r"environment.gravity .* outside the allowed range \[1, 30\]"):
         resolve_parameters({"environment.gravity": g})
     assert resolve_parameters({"environment.gravity": 1.0})["environment.gravity"] == 1.0
+
+
+def test_rigid_rope_refuses_to_push_a_landed_load():
+    """hoist.mode 0 paying out until the load lands: the rope's constraint reaction
+    would push (old code: rope force 0 while the boom tip rose 1.475 m and the crane
+    tipped backwards); the step where it would is refused, the state kept."""
+    from truck_crane.simulator import SimulationError
+    results = {}
+    for backend in BACKENDS:
+        sim = CraneSimulator({"load.mass": 3000.0, "hoist.mode": 0, "load.lift_case": 1,
+                              "hoist.rope_length_start": 11.0}, backend=backend)
+        sim.initialize()
+        # the highest the tip can go: the static crane without the load (boom unloaded)
+        free = CraneSimulator({"load.mass": 0.0, "hoist.mode": 0, "load.lift_case": 1,
+                               "hoist.rope_length_start": 11.0}, backend=backend)
+        free.initialize()
+        tip_z_unloaded = free.outputs()[OI["boom.tip.z"]]
+        sim.set_input("hoist.speed_cmd", -0.5)
+        rows = []
+        with pytest.raises(SimulationError, match=r"hoist.mode = 0 \(rigid rope\) refused at t = .*"
+                           r"a rigid rope cannot push: the load is on the ground; use hoist.mode 2"):
+            for _ in range(400):                 # the load lands after about 1.2 s
+                sim.step(0.01)
+                rows.append(sim.outputs())
+        rows = np.array(rows)
+        assert 0.5 < sim.t < 3.0
+        assert (rows[:, OI["rope.force"]] > 0.0).all()          # it pulled up to the refusal
+        assert rows[:, OI["boom.tip.z"]].max() < tip_z_unloaded + 0.01   # the tip was not pushed up
+        assert not rows[:, OI["stability.tipped"]].any()
+        assert rows[:, 36:40].min() > 0.5 * rows[0, 36:40].min()  # no support unloaded
+        np.testing.assert_array_equal(sim.outputs(), rows[-1])    # state kept at the last step
+        t_kept = sim.t
+        with pytest.raises(SimulationError, match="cannot push"):
+            sim.step(0.01)                                        # and refused again
+        assert sim.t == t_kept
+        results[backend] = rows
+    assert results["native"].shape == results["python"].shape
+    scale = np.abs(results["native"]).max(axis=0) + 1e-300
+    assert (np.abs(results["native"] - results["python"]) / scale).max() < 1e-8

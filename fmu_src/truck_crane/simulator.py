@@ -109,7 +109,25 @@ class CraneSimulator:
                 and self.inputs[_TELE_CMD] > 0.0):
             self.inputs[_TELE_CMD] = 0.0
             self._out = None
+        if self.model.hoist_mode != KINEMATIC:
+            self._step(h)
+            return
+        # a rigid rope can only pull: q13 follows the winch, the rope force is the
+        # constraint reaction; where the load is on the ground and that reaction would
+        # push it down (the winch paying out onto a landed load) the step is refused and
+        # the state kept, as for tipping (both paths: the outputs' rope force is the
+        # reaction clipped at 0, so 0 means the constraint would push)
+        kept = (self.t, self.x.copy(), self.tipped, self.at_stop)
         self._step(h)
+        o = self.outputs(copy=False)
+        if o[_ROPE] <= 0.0 and o[_ON_GROUND]:
+            t_new = self.t
+            self.t, x, self.tipped, self.at_stop = kept
+            self.x = x
+            self._out = None
+            self._reuse = None
+            self.stop_event = ""
+            raise SimulationError(self._rope_pushes(t_new))
 
     def _step(self, h: float) -> None:
         if self._stepper is not None:
@@ -194,6 +212,11 @@ class CraneSimulator:
             f"the crane tipped over at t = {self.t + h:.3f} s: support S{i} lifted {lift:.3f} m "
             f"(beyond stability.max_lift = {self.model.par['stability.max_lift']} m, where the "
             "model's small-tilt chassis kinematics end); state kept at t = {:.3f} s".format(self.t))
+
+    def _rope_pushes(self, t_new: float) -> str:
+        return (f"hoist.mode = 0 (rigid rope) refused at t = {t_new:.3f} s: a rigid rope cannot push: "
+                "the load is on the ground; use hoist.mode 2, the elastic rope, to set a load down; "
+                f"state kept at t = {self.t:.3f} s")
 
     # ---- outputs -------------------------------------------------------------------
     def outputs(self, copy: bool = True) -> np.ndarray:
@@ -333,5 +356,7 @@ _STOP_NAMES = {12: "luff angle", 13: "hook (two-blocking: the hook block reached
 _TIPPED = [s.name for s in OUTPUTS].index("stability.tipped")
 _AT_STOP = [s.name for s in OUTPUTS].index("drive.at_end_stop")
 _TELE_CMD = INPUT_INDEX["telescope.speed_cmd"]
+_ROPE = [s.name for s in OUTPUTS].index("rope.force")
+_ON_GROUND = [s.name for s in OUTPUTS].index("load.on_ground")
 assert [s.name for s in OUTPUTS][72] == "energy.input"
 assert [s.name for s in OUTPUTS][73] == "boom.dip_vertical_paper"
