@@ -1,9 +1,11 @@
 """Initial state from static equilibrium for the actual load state (paper eq. 13).
 
 Solved by Newton's method with a backtracking line search on the model's evaluation
-(the native one where there is one) and its Jacobian by central differences: no scipy
-on the FMU's start-up path. ``scipy.optimize.root`` stays as a fallback, imported and
-logged only when Newton does not reach the residual tolerance.
+(the native one where there is one) and its Jacobian by forward differences: no scipy
+on the FMU's start-up path. ``scipy.optimize.root`` (hybrid Powell, central-difference
+Jacobian) stays as a fallback, imported and logged (level INFO) only when Newton does
+not reach the residual tolerance, or when Newton's root rests on two supports of one
+side (near the tipping load, where the standing equilibrium is wanted).
 """
 from __future__ import annotations
 
