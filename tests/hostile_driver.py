@@ -311,6 +311,24 @@ def lifecycle_cases(host):
     emit({"case": "lifecycle:free_after_all"})
 
 
+def rigid_rope_landing(host, h=0.01):
+    """Winch paying out a 3 t load 0.6 m above the ground on a rigid rope: the step
+    where the rope would push the landed load is refused, and every step after it."""
+    host.start([("load.mass", 3000.0), ("hoist.mode", 0), ("load.lift_case", 1),
+                ("hoist.rope_length_start", 11.0)])
+    host.set("hoist.speed_cmd", -0.5)
+    t, refused_at = 0.0, None
+    for _ in range(400):
+        status, _ = host.call("doStep", t, h)
+        if status:
+            refused_at = t
+            break
+        t += h
+    terminated = host.call("getBooleanStatus", 3)[1]      # fmi2Terminated
+    again = host.call("doStep", t, h)[0]
+    emit(host.record("rigid_rope", refused_at=refused_at, terminated=bool(terminated), again=again))
+
+
 def main(argv):
     suite, fmu = argv[1], argv[2]
     unzipped = extract(fmu)
@@ -329,6 +347,8 @@ def main(argv):
         lifecycle_cases(host)
     elif suite == "states":
         state_cases(host, argv[3], argv[4])
+    elif suite == "rigid_rope":    # hoist.mode 0 paying out until the load lands
+        rigid_rope_landing(host)
     emit({"case": "done"})
     return 0
 

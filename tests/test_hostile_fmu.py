@@ -109,3 +109,12 @@ def test_an_fmu_without_its_bundled_physics_refuses_the_hosts_copy(hostile_fmus,
     (record,) = drive("unbundled", hostile_fmus[name], package, cwd=tmp_path)
     assert record["worst"] == FMI_DISCARD, record
     assert any(f"{package}" in m and "not bundled in this FMU" in m for m in record["errors"]), record
+
+
+def test_a_rigid_rope_paying_out_onto_a_landed_load_is_refused(hostile_fmus, tmp_path):
+    (r,) = drive("rigid_rope", hostile_fmus["TruckCrane"], cwd=tmp_path)
+    assert r["refused_at"] is not None and 0.5 < r["refused_at"] < 3.0, r   # lands after ~1.2 s
+    assert r["worst"] == FMI_DISCARD and r["terminated"] and r["again"] == FMI_DISCARD, r
+    first = r["errors"][0]
+    assert "hoist.mode = 0 (rigid rope)" in first and "cannot push: the load is on the ground" in first
+    assert "use hoist.mode 2" in first and len(first.splitlines()) == 1
