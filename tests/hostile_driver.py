@@ -329,6 +329,46 @@ def rigid_rope_landing(host, h=0.01):
     emit(host.record("rigid_rope", refused_at=refused_at, terminated=bool(terminated), again=again))
 
 
+def project_modules():
+    """{name: module} of the project's packages loaded in this process."""
+    return {k: m for k, m in sys.modules.items() if k.split(".")[0] in ("crane_fmi", "crane_parts", "truck_crane")}
+
+
+def run_once(md, unzipped, case, **extra):
+    """Instantiate, initialize, one step, terminate, free; the record."""
+    host = Host(md, unzipped, case)
+    host.start()
+    host.call("doStep", 0.0, 0.01)
+    host.call("terminate")
+    record = host.record(case, log=[m for _, m in host.messages], **extra)
+    host.slave.freeInstance()
+    return record
+
+
+def reextraction_cases(fmu, md, package):
+    """Extractions of one FMU in one process, as a host calling simulate_fmu in a loop."""
+    import shutil
+    first = str(extract(fmu))
+    emit(run_once(md, first, "first"))
+    loaded = project_modules()
+    shutil.rmtree(first)       # fmpy deletes each extraction after the run
+    again = str(extract(fmu))
+    record = run_once(md, again, "again")
+    now = project_modules()
+    emit(dict(record, new=sorted(k for k in now if now[k] is not loaded.get(k)),
+              kept=sorted(k for k in loaded if now.get(k) is loaded[k])))
+    shutil.rmtree(again)
+    missing = str(extract(fmu))  # same build, its own package removed: not the loaded copy
+    shutil.rmtree(os.path.join(missing, "resources", package))
+    emit(run_once(md, missing, "missing_bundle"))
+    other = str(extract(fmu))    # another build: a different digest gets its own copy
+    with open(os.path.join(other, "resources", "bundle_digest.txt"), "w") as f:
+        f.write("0" * 64)
+    record = run_once(md, other, "other_build")
+    emit(dict(record, own=sorted(k for k, m in project_modules().items()
+                                 if (getattr(m, "__file__", None) or "").startswith(other + os.sep))))
+
+
 def main(argv):
     suite, fmu = argv[1], argv[2]
     unzipped = extract(fmu)
@@ -347,6 +387,8 @@ def main(argv):
         lifecycle_cases(host)
     elif suite == "states":
         state_cases(host, argv[3], argv[4])
+    elif suite == "reextraction":
+        reextraction_cases(fmu, md, argv[3])
     elif suite == "rigid_rope":    # hoist.mode 0 paying out until the load lands
         rigid_rope_landing(host)
     emit({"case": "done"})

@@ -111,6 +111,30 @@ def test_an_fmu_without_its_bundled_physics_refuses_the_hosts_copy(hostile_fmus,
     assert any(f"{package}" in m and "not bundled in this FMU" in m for m in record["errors"]), record
 
 
+@pytest.mark.parametrize("name, package, physics", [("TruckCrane", "truck_crane", "truck_crane.simulator"),
+                                                     ("LuffHydraulics", "crane_parts", "crane_parts.luff_hydraulics"),
+                                                     ("CraneController", "crane_parts", "crane_parts.crane_controller")])
+def test_a_second_extraction_of_one_build_reuses_its_bundled_modules(hostile_fmus, name, package, physics, tmp_path):
+    # a host calling simulate_fmu in a loop: pythonfmu keeps every slave class alive, so
+    # each extraction importing its own copy of the packages grew the host ~250-550 kB
+    first, again, missing, other = drive("reextraction", hostile_fmus[name], package, cwd=tmp_path)
+    assert first["worst"] == FMI_OK, first
+    # the first extraction's folder deleted: the next one runs on the modules already loaded
+    assert again["worst"] == FMI_OK, again
+    assert again["new"] == [], again["new"]
+    assert physics in again["kept"] and "crane_fmi.slave_base" in again["kept"], again["kept"]
+    if name == "TruckCrane":   # still the compiled kernel, though its sources are gone
+        assert any("native kernel" in m for m in again["log"]), again["log"]
+    # the same build with its physics removed, after complete extractions in this
+    # process: pythonfmu takes the slave class it already imported (the first
+    # extraction's bundled copy, as before the reuse); no crash, no fatal.  A process
+    # whose first extraction lacks its physics refuses (test above).
+    assert missing["worst"] < FMI_FATAL, missing
+    # a different digest (another build) imports its own copy from its own folder
+    assert other["worst"] == FMI_OK, other
+    assert physics in other["own"] and "crane_fmi.slave_base" in other["own"], other["own"]
+
+
 def test_a_rigid_rope_paying_out_onto_a_landed_load_is_refused(hostile_fmus, tmp_path):
     (r,) = drive("rigid_rope", hostile_fmus["TruckCrane"], cwd=tmp_path)
     assert r["refused_at"] is not None and 0.5 < r["refused_at"] < 3.0, r   # lands after ~1.2 s

@@ -7,6 +7,7 @@ packages as resources and adding ``resources/requirements.txt``, then rewrites
 """
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import inspect
 import py_compile
@@ -78,6 +79,25 @@ def _bytecode(entries: dict) -> dict:
                                invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
             out[importlib.util.cache_from_source(name)] = pyc.read_bytes()
     return out
+
+
+#: File in ``resources/`` naming the build: a second extraction of an FMU with the
+#: same digest reuses the project modules the first one imported (the slaves'
+#: prologue), so a host that extracts the FMU again and again does not keep one copy
+#: of the packages per extraction alive (pythonfmu 0.7.0 never frees a slave class).
+BUNDLE_DIGEST = "resources/bundle_digest.txt"
+
+
+def bundle_digest(entries: dict) -> str:
+    """SHA-256 over the names and bytes of every file in ``resources/`` (the slave
+    module and the bundled packages; the digest file itself excluded)."""
+    h = hashlib.sha256()
+    for name in sorted(entries):
+        if name.startswith("resources/") and name != BUNDLE_DIGEST:
+            data = entries[name]
+            h.update(f"{name}\0{len(data)}\0".encode())
+            h.update(data)
+    return h.hexdigest()
 
 
 def _build_isolated(script: Path, dest_dir: Path, staged) -> Path:
@@ -155,6 +175,7 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
     with zipfile.ZipFile(fmu_path) as zf:
         entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
     entries.update(_bytecode(entries))
+    entries[BUNDLE_DIGEST] = bundle_digest(entries).encode()
     entries["modelDescription.xml"] = complete_model_description(
         entries["modelDescription.xml"], table,
         description=(slave_class.__doc__ or "").strip().splitlines()[0] if slave_class.__doc__ else None,

@@ -72,11 +72,23 @@ def source_hash() -> str:
     of them; computed at every load, and zlib is loaded already where hashlib's
     OpenSSL would cost a fresh FMU process a few ms: this tells builds apart, it
     guards against no adversary)."""
+    global _last_source_hash
     crc, adler = 0, 1
-    for chunk in [b for path in SOURCES + HEADERS for b in (path.name.encode(), path.read_bytes())] \
-            + [" ".join(CFLAGS + LIBS).encode()]:
+    try:
+        chunks = [b for path in SOURCES + HEADERS for b in (path.name.encode(), path.read_bytes())]
+    except OSError:
+        # an FMU's extraction folder deleted under a module that a later extraction of
+        # the same build reuses (crane_fmi's slaves): the sources this copy loaded
+        if _last_source_hash:
+            return _last_source_hash
+        raise
+    for chunk in chunks + [" ".join(CFLAGS + LIBS).encode()]:
         crc, adler = zlib.crc32(chunk, crc), zlib.adler32(chunk, adler)
-    return f"{crc:08x}{adler:08x}"[:12]
+    _last_source_hash = f"{crc:08x}{adler:08x}"[:12]
+    return _last_source_hash
+
+
+_last_source_hash = ""
 
 
 def library_name(tag: str | None = None) -> str:

@@ -19,10 +19,40 @@ for _n in (_os.listdir(_HERE) if _HERE else ()):
     if _n != "pythonfmu" and _os.path.isfile(_os.path.join(_HERE, _n, "__init__.py")):
         _BUNDLED.add(_n)
 _PROJECT = _BUNDLED | {"crane_fmi", "crane_parts", "truck_crane"}
+# Except: an earlier extraction of the same build (same resources/bundle_digest.txt,
+# written by crane_fmi.builder) already imported them; its modules are reused, whose
+# folder may be gone, so that a host extracting the FMU again and again does not keep
+# one copy per extraction alive (pythonfmu never frees a slave class).  The registry
+# maps digest -> the folders of extractions that imported the bundle (recorded below
+# only when that folder's own bundle was complete), so a host-installed copy never
+# qualifies and different builds never share a package they both bundle.
+_DIGEST = ""
+if _HERE:
+    try:
+        with open(_os.path.join(_HERE, "bundle_digest.txt")) as _f:
+            _DIGEST = _f.read().strip()
+    except OSError:
+        _DIGEST = ""
+_REGISTRY = getattr(_sys.modules.get("_crane_fmu_bundles"), "folders", None)
+if _REGISTRY is None:
+    import types as _types
+    _sys.modules["_crane_fmu_bundles"] = _types.ModuleType("_crane_fmu_bundles")
+    _REGISTRY = _sys.modules["_crane_fmu_bundles"].folders = {}
+_OLD = _REGISTRY.get(_DIGEST, ()) if _DIGEST else ()
 for _key in list(_sys.modules):
     if _key.split(".")[0] not in _PROJECT:
         continue
     _file = getattr(_sys.modules[_key], "__file__", None) or ""  # namespace packages: none
+    # kept: this build's copy, or another build's copy of a package this FMU does not
+    # bundle (its folder may be gone; that FMU's code still imports from it lazily)
+    _from_old = False
+    for _d in list(_REGISTRY):
+        for _o in (_REGISTRY[_d] if _d == _DIGEST or _key.split(".")[0] not in _BUNDLED else ()):
+            _from_old = _from_old or _file.startswith(_o + _os.sep)
+            for _p in (() if _file else list(getattr(_sys.modules[_key], "__path__", None) or ())):
+                _from_old = _from_old or str(_p).startswith(_o + _os.sep)
+    if _from_old:
+        continue
     if not _os.path.exists(_file) or (_key.split(".")[0] in _BUNDLED and not _file.startswith(_HERE + _os.sep)):
         del _sys.modules[_key]
 
@@ -38,11 +68,18 @@ from crane_parts.crane_controller import CraneControllerParameters, Profile
 # bundled copy: a missing bundle must not silently run a package installed on the host.
 # (Refused at initialization: an exception here would crash the host in pythonfmu.)
 _FOREIGN = ""
+_FRESH = False
 if _HERE and _os.path.isfile(_os.path.join(_HERE, "slavemodule.txt")):
     for _name in ('crane_fmi.slave_base', 'crane_parts.crane_controller'):
-        _file = _os.path.abspath(_sys.modules[_name].__file__)
-        if not _file.startswith(_HERE + _os.sep):
+        _file = _os.path.abspath(getattr(_sys.modules.get(_name), "__file__", None) or "?")
+        _ok = _file.startswith(_HERE + _os.sep)
+        for _o in (_OLD if _name.split(".")[0] in _BUNDLED else ()):
+            _ok = _ok or _file.startswith(_o + _os.sep)
+        if not _ok:
             _FOREIGN = f"{_name} is not bundled in this FMU ({_HERE}); refusing the copy at {_file}"
+        _FRESH = _FRESH or _file.startswith(_HERE + _os.sep)
+    if _DIGEST and _FRESH and not _FOREIGN and _HERE not in _OLD:  # imported afresh from here
+        _REGISTRY[_DIGEST] = tuple(_OLD) + (_HERE,)
 
 _OUTPUTS = ["hoist.speed_cmd", "luff.speed_cmd", "slew.speed_cmd", "telescope.speed_cmd",
             "valve.command", "limiter.active", "limiter.factor", "limiter.min_support_fraction",
