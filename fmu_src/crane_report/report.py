@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import convergence, dynamic_factor, energy, modes, table1, tipping
+from . import convergence, dynamic_factor, energy, impact_modes, modes, table1, tipping
 from .context import Context
 from .parameters_doc import parameters_markdown
 
-SECTIONS = (table1.section_table1, table1.section_deflection, energy.section_energy,
-            convergence.section_convergence, modes.section_modes, dynamic_factor.section_dynamic_factor,
+SECTIONS = (table1.section_table1, impact_modes.section_impact_modes, table1.section_deflection,
+            energy.section_energy, convergence.section_convergence, modes.section_modes, dynamic_factor.section_dynamic_factor,
             tipping.section_tipping, table1.section_rigid_rope)
 
 

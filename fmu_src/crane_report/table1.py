@@ -271,9 +271,10 @@ The targets (case I calibrated within 10 %; case II predicted):
 {md_table(["target", "paper", "model", "model/paper - 1", "tolerance", "met", "role"], trows)}
 
 {"All targets are met." if not unmet else "Not met: " + "; ".join(unmet) + ". They are reported as they come out; no parameter was moved to reach them."}
-The predicted case II peak q8 comes out {_pct(targets['q8 max, case II']['error'])} from the paper's. The
-model's first boom peak in case II (about 0.36 s) combines the 3.8 Hz boom mode with
-the rise of the 0.9 Hz bearing mode, which the parameters damp at
+The predicted case II peak q8 comes out {_pct(targets['q8 max, case II']['error'])} from the paper's. Its
+first peak is the half period of the 0.9 Hz mode in which the load on the boom and the
+tilting bearing move in series, together with the 3.9 Hz boom mode and the load sway;
+section 2 takes it apart mode by mode. The parameters damp the slow mode at
 {100 * light['zeta_default']:.1f} % of critical (inside the 2-5 % of the modal damping
 table, section "Natural frequencies"). How much case II depends on that damping:
 the whole procedure repeated (calibration on case I, then case II predicted) with the
