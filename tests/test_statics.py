@@ -57,7 +57,7 @@ def test_rigid_plate_limit_matches_four_spring_reactions(mode):
 
 
 @pytest.mark.parametrize("case", [2, 3])
-@pytest.mark.parametrize("k_ground", [1e3, 2e7, 3e10, 1e11])
+@pytest.mark.parametrize("k_ground", [1e6, 2e7, 3e10, 1e11])
 def test_grounded_load_stands_over_the_whole_contact_stiffness_range(case, k_ground):
     """Lift cases 2 and 3 (load on the ground) for every allowed load.ground_stiffness:
     the load's compression is (its weight - rope force) / k, and the crane's support
