@@ -16,6 +16,8 @@ input table of all 14 inputs, fmpy's default recording of every output, for 10 m
 * TruckCrane, native kernel (as shipped),
 * TruckCrane, pure-Python kernels (``TRUCK_CRANE_BACKEND=python``),
 * NullCrane: the floor that fmpy, pythonfmu and the adapter cost without physics,
+* CFloor: an FMU in C with the same model description and nothing behind its calls
+  (bench/host_floor.py): fmpy's own loop alone,
 * the peer: DNV's MobileCrane FMU (PyPI package crane-fmu, built here with its own
   component-model builder when that package is installed; otherwise the bench says
   so), on its own default inputs with all its outputs recorded.
@@ -27,7 +29,9 @@ values come from the parent as files. The start-up column is timed on its own:
 extract, instantiate (the FMU's first imports) and initialize; a further run under
 ``python -X importtime`` breaks the FMU's imports down by package. Each figure is the
 best of ``--repeat`` fresh runs (the Python kernel: one run), as the machine's other
-load only ever slows a run down. No assertions: the figures depend on the machine.
+load only ever slows a run down. Last, one step at 10 ms and at 1 ms is taken apart call
+by call (bench/host_floor.py): fmpy's calls, the slave's Python methods behind them, the
+native step. No assertions: the figures depend on the machine.
 """
 from __future__ import annotations
 
@@ -39,6 +43,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import host_floor
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -219,12 +225,16 @@ def main(argv=None) -> None:
         if args.fmu:
             crane = Path(args.fmu)
         peer, peer_note = (None, "skipped (--no-peer)") if args.no_peer else build_peer(Path(tmp))
+        c_floor, c_floor_note = host_floor.build_c_floor(Path(tmp), crane)
         print(f"# machine: {machine()}")
         print(f"# {crane.name}: bundled native libraries: {bundled_library(crane)}")
         print(f"# scenario: Table 1 case 1 lift, {args.duration:g} s, fmpy.simulate_fmu, "
               "input table, all outputs recorded")
         print(f"# peer: {peer_note}")
+        print(f"# host floor: {c_floor_note}")
         runs = [("TruckCrane native", crane, {}, "run"), ("NullCrane (no physics)", null, {}, "run")]
+        if c_floor is not None:
+            runs.append(("CFloor (fmpy alone)", c_floor, {}, "run"))
         if not args.no_python:
             runs.insert(1, ("TruckCrane python", crane, {"TRUCK_CRANE_BACKEND": "python"}, "run"))
         if peer is not None:
@@ -273,6 +283,11 @@ def main(argv=None) -> None:
                 total = sum(v for _, v in groups)
                 shown = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in groups[:8] if v >= 2e-4)
                 print(f"  {phase:12s} {total * 1e3:6.1f}: {shown or 'none'}")
+        parts = {"CFloor (fmpy alone)": c_floor, "NullCrane (no physics)": null, "TruckCrane native": crane}
+        parts = {k: v for k, v in parts.items() if v is not None}
+        for h in (0.01, 0.001):
+            host_floor.print_breakdown(parts, {k: step_us[k, h] for k in parts if (k, h) in step_us}, h,
+                                       child_env({}))
 
 
 if __name__ == "__main__":
