@@ -345,7 +345,7 @@ def run_once(md, unzipped, case, **extra):
     return record
 
 
-def reextraction_cases(fmu, md, package):
+def reextraction_cases(fmu, md, package, physics_file):
     """Extractions of one FMU in one process, as a host calling simulate_fmu in a loop."""
     import shutil
     first = str(extract(fmu))
@@ -361,6 +361,9 @@ def reextraction_cases(fmu, md, package):
     missing = str(extract(fmu))  # same build, its own package removed: not the loaded copy
     shutil.rmtree(os.path.join(missing, "resources", package))
     emit(run_once(md, missing, "missing_bundle"))
+    gone = str(extract(fmu))     # same build, one bundled physics file removed
+    os.remove(os.path.join(gone, "resources", *physics_file.split("/")))
+    emit(run_once(md, gone, "missing_file"))
     other = str(extract(fmu))    # another build: a different digest gets its own copy
     with open(os.path.join(other, "resources", "bundle_digest.txt"), "w") as f:
         f.write("0" * 64)
@@ -388,7 +391,7 @@ def main(argv):
     elif suite == "states":
         state_cases(host, argv[3], argv[4])
     elif suite == "reextraction":
-        reextraction_cases(fmu, md, argv[3])
+        reextraction_cases(fmu, md, argv[3], argv[4])
     elif suite == "rigid_rope":    # hoist.mode 0 paying out until the load lands
         rigid_rope_landing(host)
     emit({"case": "done"})

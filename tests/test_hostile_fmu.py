@@ -117,7 +117,9 @@ def test_an_fmu_without_its_bundled_physics_refuses_the_hosts_copy(hostile_fmus,
 def test_a_second_extraction_of_one_build_reuses_its_bundled_modules(hostile_fmus, name, package, physics, tmp_path):
     # a host calling simulate_fmu in a loop: pythonfmu keeps every slave class alive, so
     # each extraction importing its own copy of the packages grew the host ~250-550 kB
-    first, again, missing, other = drive("reextraction", hostile_fmus[name], package, cwd=tmp_path)
+    physics_file = physics.replace(".", "/") + ".py"
+    first, again, missing, gone, other = drive("reextraction", hostile_fmus[name], package, physics_file,
+                                               cwd=tmp_path)
     assert first["worst"] == FMI_OK, first
     # the first extraction's folder deleted: the next one runs on the modules already loaded
     assert again["worst"] == FMI_OK, again
@@ -126,13 +128,16 @@ def test_a_second_extraction_of_one_build_reuses_its_bundled_modules(hostile_fmu
     if name == "TruckCrane":   # still the compiled kernel, though its sources are gone
         assert any("native kernel" in m for m in again["log"]), again["log"]
     # the same build with its physics removed, after complete extractions in this
-    # process: pythonfmu takes the slave class it already imported (the first
-    # extraction's bundled copy, as before the reuse); no crash, no fatal.  A process
-    # whose first extraction lacks its physics refuses (test above).
-    assert missing["worst"] < FMI_FATAL, missing
-    # a different digest (another build) imports its own copy from its own folder
+    # process: pythonfmu takes the slave class it already imported without running the
+    # slave module again; the guard checks this extraction's own files at initialization
+    # (before: the first extraction's deleted copy ran, status OK)
+    for rec, gone_file in ((missing, package + "/__init__.py"), (gone, physics_file)):
+        assert rec["worst"] == FMI_DISCARD, rec
+        assert any("not bundled in this FMU" in m and gone_file in m and "is missing" in m
+                   for m in rec["errors"]), rec["errors"]
+    # another build (digest) of the same FMU, its files all there: runs (pythonfmu takes
+    # the slave class it imported first: the first build's code)
     assert other["worst"] == FMI_OK, other
-    assert physics in other["own"] and "crane_fmi.slave_base" in other["own"], other["own"]
 
 
 def test_a_rigid_rope_paying_out_onto_a_landed_load_is_refused(hostile_fmus, tmp_path):

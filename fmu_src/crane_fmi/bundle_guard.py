@@ -17,6 +17,11 @@ modules therefore call this guard before their first project import
   A folder is registered for its digest only once its own bundle was imported from
   it, so a host-installed copy never qualifies and two builds never share a package
   they both bundle.
+* pythonfmu takes a slave class it imported before without running its module again,
+  so a later extraction of the same build would run the modules already loaded even
+  with its own files deleted: :meth:`missing_in` checks at each initialization that
+  the extraction being initialized holds a digest file and the file of every
+  project module loaded from this build.
 * Inside an FMU the code must be the bundled copy: a missing bundle must never
   silently run a package installed on the host.  :meth:`check` returns the refusal
   message; the slave refuses at initialization (an exception at import would crash the
@@ -115,3 +120,28 @@ class BundleGuard:
         if self.digest and fresh and not problem and self.here not in self.old:
             self.registry[self.digest] = self.old + (self.here,)
         return problem
+
+    def missing_in(self, resources) -> str:
+        """'' if the extraction whose resources folder is ``resources`` holds a bundle
+        (its ``bundle_digest.txt``) with the file of every project module this process
+        loaded from this class's build, else the refusal message.  About 100 stat
+        calls: cheap against an initialization.  (Another build of the same FMU in the
+        process also runs the class imported first, pythonfmu's caching: not refused.)"""
+        if not self.in_fmu:
+            return ""
+        if not resources:
+            return "the host gave no resources folder: cannot check that this FMU's bundled code is present"
+        resources = os.path.abspath(str(resources))
+        if not _read_digest(resources):
+            return (f"{os.path.join(resources, 'bundle_digest.txt')} is missing: this FMU's bundle is "
+                    f"incomplete; refusing to run the modules loaded from {self.here}")
+        folders = (self.here,) + tuple(self.registry.get(self.digest, ())) if self.digest else (self.here,)
+        for name, module in list(sys.modules.items()):
+            if name.split(".")[0] not in PROJECT_PACKAGES:
+                continue
+            file = getattr(module, "__file__", None) or ""
+            folder = next((f for f in folders if _under(file, f)), None)
+            if folder is not None and not os.path.isfile(os.path.join(resources, os.path.relpath(file, folder))):
+                return (f"{name} is not bundled in this FMU ({os.path.join(resources, os.path.relpath(file, folder))} "
+                        f"is missing); refusing the copy loaded from {folder}")
+        return ""

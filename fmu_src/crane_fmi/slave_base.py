@@ -78,6 +78,9 @@ class TableSlave:
     default_experiment_values: ClassVar[tuple] = (0.0, 10.0, 1e-3)
     #: why this FMU must not run (its bundled code is missing), refused at initialization
     bundle_problem: ClassVar[str] = ""
+    #: the slave module's crane_fmi.bundle_guard.BundleGuard (None outside an FMU):
+    #: checks each initialization's own extraction (pythonfmu reuses a cached class)
+    bundle_guard: ClassVar = None
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -214,8 +217,10 @@ class TableSlave:
             if self._initialized:
                 self.report_error("fmi2ExitInitializationMode called twice")
                 return
-            if self.bundle_problem:
-                self.report_error(self.bundle_problem)
+            problem = self.bundle_problem or (self.bundle_guard.missing_in(self.resources)
+                                              if self.bundle_guard is not None else "")
+            if problem:
+                self.report_error(problem)
                 return
             problems = self._parameter_problems()
             if problems:

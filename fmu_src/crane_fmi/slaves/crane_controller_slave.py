@@ -46,6 +46,7 @@ class CraneController(TableSlave, Fmi2Slave):
 
     variable_table = TABLE
     bundle_problem = _FOREIGN
+    bundle_guard = _GUARD
     default_experiment_values = (0.0, 20.0, 1e-2)
 
     def initialize_model(self, p):

@@ -42,6 +42,7 @@ class LuffHydraulics(TableSlave, Fmi2Slave):
 
     variable_table = TABLE
     bundle_problem = _FOREIGN
+    bundle_guard = _GUARD
     default_experiment_values = (0.0, 10.0, 1e-3)
 
     def initialize_model(self, parameters):

@@ -43,6 +43,7 @@ class TruckCrane(TableSlave, Fmi2Slave):
 
     variable_table = TABLE
     bundle_problem = _FOREIGN
+    bundle_guard = _GUARD
     default_experiment_values = DEFAULT_EXPERIMENT
 
     # __init__ stays the mixin's (cheap: pythonfmu instantiates the class at build
