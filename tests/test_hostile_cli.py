@@ -9,6 +9,7 @@ import random
 import resource
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -156,3 +157,30 @@ def test_ssp_run_refuses_steps_and_stop_times_it_cannot_run(tmp_path, tyres_ssp,
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2 and len(lines) == 1 and lines[0].startswith("error:"), p.stderr
     assert value in lines[0] or "steps" in lines[0]
+
+
+def _cluster_start_times(n=4, seed=20261215):
+    # the embedded LocalCluster starts about 0.7-1.5 s after launch on the 2-core
+    # reference machine (imports first); the old code lost a Ctrl-C there (rc 0)
+    rng = random.Random(seed)
+    return sorted(round(rng.uniform(0.5, 1.8), 2) for _ in range(n))
+
+
+@pytest.mark.parametrize("after", _cluster_start_times())
+def test_ctrl_c_while_the_dask_cluster_starts_is_taken(tmp_path, crane_fmu, after):
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    p = cli("sweep", "--boom-length", 8, 10, 12, 14, "--luff-deg", 50, "--load-mass", 1000, "--workers", 2,
+            "--lift-duration", 2.0, "--fmu", crane_fmu, "--out", out, "--no-progress", cwd=tmp_path,
+            signal_after=after)
+    wall = time.monotonic() - t0
+    if p.returncode == 0 and wall < after:
+        pytest.skip("the sweep finished before the signal")      # a much faster machine
+    assert p.returncode == 130, f"rc {p.returncode} after {wall:.1f} s, signal at {after} s: {p.stderr}"
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("interrupted"), p.stderr
+    if (out / "sweep.csv").exists():
+        rows, _ = whole_rows(out / "sweep.csv")
+        assert f"{rows} of 4 cases written" in lines[0] or lines[0] == "interrupted", lines[0]
+    else:
+        assert "no case finished" in lines[0] or lines[0] == "interrupted", lines[0]

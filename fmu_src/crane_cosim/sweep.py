@@ -265,11 +265,18 @@ def _run_dask(cases, rows, fmu_path, scheduler, n_workers, bar, lift_duration, h
 
     cluster = None
     if scheduler is None:
-        # the workers start with SIGINT ignored (inherited through exec), so a Ctrl-C
-        # stops only this process, which ends between cases and closes the cluster.
-        # (A Ctrl-C during the few seconds of the start itself is ignored as well.)
+        # SIGINT is blocked while the cluster starts: the workers inherit the blocked mask
+        # (a terminal's Ctrl-C never reaches them: this process ends between cases and
+        # closes the cluster), and a Ctrl-C here stays pending until the start is over,
+        # when the deferred-interrupt handler takes it (ignoring it instead lost it)
         in_main = threading.current_thread() is threading.main_thread()
-        if in_main:
+        mask = in_main and hasattr(signal, "pthread_sigmask")
+        if mask:
+            # started first: its start unblocks SIGINT in the calling thread again
+            from multiprocessing import resource_tracker
+            resource_tracker.ensure_running()
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        elif in_main:                   # no signal masks (Windows): ignored, as before
             handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
         # workers stopped while they run a case log tracebacks of it: errors only
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
@@ -281,8 +288,14 @@ def _run_dask(cases, rows, fmu_path, scheduler, n_workers, bar, lift_duration, h
                 raise KeyboardInterrupt from None
             raise
         finally:
-            if in_main:
+            if mask:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})   # a pending one lands now
+            elif in_main:
                 signal.signal(signal.SIGINT, handler)
+        if interrupt.pending:           # Ctrl-C during the start: no case was run
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            cluster.close(timeout=10)
+            raise KeyboardInterrupt
     try:
         client = Client(cluster if cluster is not None else scheduler, timeout=10)
     except Exception as exc:        # unreachable or malformed address
