@@ -13,6 +13,11 @@ library and compiler :func:`load_native` raises ``OSError`` and
 
 Numerics: ``-O3`` without ``-ffast-math`` (IEEE semantics, no reassociation, no FMA
 contraction: ``-ffp-contract=off``), so the kernels agree with Python to rounding.
+On x86-64 GNU/Linux the right-hand side's functions (the generated kernels it calls,
+``crane_evaluate``, ``crane_mass_matrix``) are multiversioned (``CRANE_CLONES`` in
+``native_src/crane_step.h``): one library, an AVX2 clone chosen at load where the CPU
+has AVX2 (about 20 % faster), the x86-64 baseline elsewhere; AVX2 without FMA, so the
+clones compute the same bits. The Windows DLL has the baseline only (no ifunc there).
 
 The generated kernels' argument sizes (:func:`kernel_layout`, parsed from the C) are
 written beside the library as ``layout-<hash>.json`` when it is built.

@@ -15,6 +15,8 @@ from .codegen import Kernel, emit_c, emit_python
 from .kinematics import P_NAMES, cylinder_length, p, q, qd
 
 GENERATED_DIR = Path(__file__).resolve().parent.parent / "generated"
+#: kernels of every right-hand-side evaluation (multiversioned in the C: codegen.C_CLONES)
+RHS_KERNELS = ("generators", "potential", "dissipation", "cylinder")
 HEADER = "Equations of motion of the 18-coordinate truck crane (Mijailovic), derived with sympy."
 
 
@@ -59,7 +61,7 @@ def build_kernels() -> list[Kernel]:
 
 def generate() -> tuple[str, str]:
     kernels = build_kernels()
-    return emit_python(kernels, HEADER, {"P_NAMES": P_NAMES, "N_GEN": len(kernels[0].outputs[0][2]) // 3}), emit_c(kernels, HEADER)
+    return emit_python(kernels, HEADER, {"P_NAMES": P_NAMES, "N_GEN": len(kernels[0].outputs[0][2]) // 3}), emit_c(kernels, HEADER, RHS_KERNELS)
 
 
 def main() -> None:

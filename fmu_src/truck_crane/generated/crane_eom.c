@@ -3,7 +3,14 @@
 #include <math.h>
 #include <string.h>
 
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define CRANE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define CRANE_CLONES
+#endif
+
 /* Generator positions r (n,3), Jacobians J (n,3,18), gamma = dJ/dt qd (n,3). */
+CRANE_CLONES
 void crane_generators(const double *q, const double *qd, const double *p, double *r, double *J, double *gam)
 {
     const double q0 = q[0];
@@ -1863,6 +1870,7 @@ void crane_generators(const double *q, const double *qd, const double *p, double
 }
 
 /* Smooth potential energy V and its gradient dV/dq. */
+CRANE_CLONES
 void crane_potential(const double *q, const double *p, double *V, double *dV)
 {
     const double q0 = q[0];
@@ -2251,6 +2259,7 @@ void crane_potential(const double *q, const double *p, double *V, double *dV)
 }
 
 /* Rayleigh dissipation function Phi and dPhi/dqd. */
+CRANE_CLONES
 void crane_dissipation(const double *q, const double *qd, const double *p, double *Phi, double *dPhi)
 {
     const double q0 = q[0];
@@ -2376,6 +2385,7 @@ void crane_dissipation(const double *q, const double *qd, const double *p, doubl
 }
 
 /* Luffing cylinder length, d/dq12 and d2/dq12^2. */
+CRANE_CLONES
 void crane_cylinder(const double *q, const double *p, double *lc, double *dlc, double *ddlc)
 {
     const double q0 = q[0];

@@ -39,9 +39,7 @@ static void cross(const double *a, const double *b, double *c)
     c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-__attribute__((target_clones("avx2", "default")))
-#endif
+CRANE_CLONES
 void crane_mass_matrix(const double *W, const double *M_chassis, const double *r,
                        const double *J, const double *gam, double *M, double *h)
 {

@@ -206,6 +206,7 @@ static double dot(int n, const double *a, const double *b)
 }
 
 /* CraneModel.evaluate: x' and, if d is not NULL, the diagnostics dict. */
+CRANE_CLONES
 int crane_evaluate(const crane_model *m, const double *x, const double *u, double *xdot,
                    crane_diag *d)
 {

@@ -21,6 +21,16 @@
 #define CRANE_I_EI 39
 #define CRANE_NOUT 79           /* outputs (signals.OUTPUTS order) */
 
+/* x86-64 function multiversioning for the right-hand side (GCC, ifunc: GNU/Linux): an
+ * AVX2 clone where the CPU has it, the baseline elsewhere; no FMA ("avx2" does not
+ * enable it; -ffp-contract=off), so both clones compute the same bits. The generated
+ * kernels define the same macro (derivation/codegen.py). */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define CRANE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define CRANE_CLONES
+#endif
+
 enum { CRANE_KINEMATIC = 0, CRANE_FORCE = 1, CRANE_ELASTIC = 2 };
 
 typedef struct crane_model {
