@@ -5,9 +5,9 @@ get/set/do_step path as TruckCrane, but ``advance`` does nothing. Under
 fmpy.simulate_fmu it measures what the host and the adapter cost per step alone
 (bench/bench_fmu.py builds it next to TruckCrane.fmu).
 """
+from crane_fmi.slave_base import TableSlave   # first: it imports pythonfmu without its builder
 from pythonfmu.fmi2slave import Fmi2Slave
 
-from crane_fmi.slave_base import TableSlave
 from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, TABLE
 
 

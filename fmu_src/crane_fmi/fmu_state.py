@@ -19,7 +19,6 @@ of it is ever executed.
 """
 from __future__ import annotations
 
-import hashlib
 import struct
 import zlib
 from typing import NamedTuple
@@ -48,6 +47,7 @@ class FmuState(NamedTuple):
 
 def fingerprint(class_name: str, table) -> bytes:
     """16 bytes identifying an FMU class and its variable table (names, types, causality)."""
+    import hashlib   # here: OpenSSL's import costs a fresh FMU process 2-3 ms at start-up
     text = "\n".join([class_name] + [f"{v.name}:{v.type}:{v.causality}" for v in table])
     return hashlib.sha256(text.encode()).digest()[:16]
 

@@ -27,16 +27,50 @@ after ``fmi2Terminate``.  FMU states are :mod:`crane_fmi.fmu_state` records.
 """
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
+import sys
 from typing import Any, ClassVar, Dict, Optional
 
-import numpy as np
-from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
-from pythonfmu.variables import Boolean, Integer, Real
-from pythonfmu.default_experiment import DefaultExperiment
 
-from . import fmu_state
-from .variables import VariableTable
+def _import_pythonfmu_slave_side() -> None:
+    """Import pythonfmu's slave modules without its package ``__init__``, which imports
+    the FMU builder (argparse, logging, xml.dom: about 8 ms of a fresh host process's
+    instantiation). pythonfmu's C wrapper needs no more: it runs the slave script and
+    takes the class whose ``__mro__`` has a ``Fmi2Slave``. The package module stands in
+    ``sys.modules`` as itself, and the first use of a name it does not have yet (e.g.
+    ``pythonfmu.FmuBuilder``) runs its own ``__init__`` in it then."""
+    if "pythonfmu" in sys.modules:
+        return
+    spec = importlib.util.find_spec("pythonfmu")
+    if spec is None or spec.loader is None or spec.submodule_search_locations is None:
+        return
+    package = importlib.util.module_from_spec(spec)
+
+    def __getattr__(name):
+        del package.__dict__["__getattr__"]
+        spec.loader.exec_module(package)      # pythonfmu/__init__.py, as an import would
+        return getattr(package, name)
+
+    package.__getattr__ = __getattr__
+    sys.modules["pythonfmu"] = package
+    try:
+        importlib.import_module("pythonfmu.fmi2slave")
+    except BaseException:
+        del sys.modules["pythonfmu"]
+        raise
+
+
+_import_pythonfmu_slave_side()
+
+import numpy as np  # noqa: E402  (after pythonfmu's package stand-in)
+from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability  # noqa: E402
+from pythonfmu.variables import Boolean, Integer, Real  # noqa: E402
+from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
+
+from . import fmu_state  # noqa: E402
+from .variables import VariableTable  # noqa: E402
 
 _TYPE_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _TYPE_CODES = {"Real": 0, "Integer": 1, "Boolean": 2}

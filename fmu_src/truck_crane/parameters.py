@@ -2,13 +2,20 @@
 
 The table lives in ``data/ad16.toml``; this module is the only reader. Names are the
 FMU's structured parameter names (``boom.EI_vertical``), values SI.
+
+Parsing the TOML (pure-Python ``tomllib``) costs a fresh process about 5 ms, much of an
+FMU's instantiation; so the parsed table is kept beside it as JSON (``ad16.toml.json``,
+written where the folder is writable, e.g. when an FMU is built, and bundled with it),
+tagged with the CRC-32 of the TOML it came from: a cache that does not match the TOML,
+or does not parse, is ignored and the TOML read. JSON is parsed, never evaluated.
 """
 from __future__ import annotations
 
+import json
 import math
-import tomllib
+import os
+import zlib
 from dataclasses import dataclass
-from importlib import resources
 from typing import Mapping
 
 __all__ = ["Parameter", "PARAMETERS", "ParameterError", "default_parameters",
@@ -39,10 +46,55 @@ class ParameterError(ValueError):
         super().__init__(f"parameter {name} = {value!r} is {reason}")
 
 
+DATA_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+TABLE_FILE = "ad16.toml"
+CACHE_FILE = TABLE_FILE + ".json"       # not in git: written from the TOML
+
+
+def _read_cache(directory: str, crc: int):
+    """The groups of the cached parse if it was made from a TOML with this CRC, else None."""
+    try:
+        with open(os.path.join(directory, CACHE_FILE), "rb") as f:
+            cache = json.loads(f.read())
+    except (OSError, ValueError):
+        return None
+    if not (isinstance(cache, dict) and cache.get("toml_crc32") == crc
+            and isinstance(cache.get("groups"), dict)):
+        return None
+    return cache["groups"]
+
+
+def _write_cache(directory: str, crc: int, groups: dict) -> None:
+    """Write the cache atomically; silently not where the folder is read-only."""
+    target = os.path.join(directory, CACHE_FILE)
+    tmp = f"{target}.{os.getpid()}.tmp"
+    try:
+        with open(tmp, "w") as f:
+            json.dump({"toml_crc32": crc, "groups": groups}, f)
+        os.replace(tmp, target)
+    except OSError:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+
+
+def parse_table(directory: str = DATA_DIR) -> dict:
+    """``{group: {key: entry}}`` of ``directory``/ad16.toml, from the cache where it matches."""
+    with open(os.path.join(directory, TABLE_FILE), "rb") as f:
+        text = f.read()
+    crc = zlib.crc32(text)
+    groups = _read_cache(directory, crc)
+    if groups is None:
+        import tomllib       # only without a matching cache: about 5 ms with the parse
+        groups = tomllib.loads(text.decode("utf-8"))
+        _write_cache(directory, crc, groups)
+    return groups
+
+
 def _load_table() -> dict[str, Parameter]:
-    text = resources.files("truck_crane").joinpath("data/ad16.toml").read_text()
     table = {}
-    for group, entries in tomllib.loads(text).items():
+    for group, entries in parse_table().items():
         for key, e in entries.items():
             name = f"{group}.{key}"
             table[name] = Parameter(name=name, value=e["value"], unit=e["unit"],

@@ -26,9 +26,9 @@ if _os.path.isfile(_GUARD_FILE):
     _GUARD.drop_foreign_modules()
 
 import numpy as np
+from crane_fmi.slave_base import TableSlave   # first: it imports pythonfmu without its builder
 from pythonfmu.fmi2slave import Fmi2Slave
 
-from crane_fmi.slave_base import TableSlave
 from crane_fmi.tables.crane_controller import PROFILE_POINTS, PROFILE_UNITS, TABLE
 from crane_parts.crane_controller import CraneController as CraneControllerModel
 from crane_parts.crane_controller import CraneControllerParameters, Profile

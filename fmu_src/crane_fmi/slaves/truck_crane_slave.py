@@ -25,10 +25,10 @@ if _os.path.isfile(_GUARD_FILE):
     _GUARD = _guard_module.BundleGuard(_HERE)
     _GUARD.drop_foreign_modules()
 
+from crane_fmi.slave_base import TableSlave   # first: it imports pythonfmu without its builder
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
 
-from crane_fmi.slave_base import TableSlave
 from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, INPUT_BLOCK, INPUT_VRS, OUTPUT_BLOCK, TABLE
 from truck_crane.parameters import ParameterError, resolve_parameters
 from truck_crane.signals import INPUT_INDEX
