@@ -30,6 +30,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import math
+import operator
 import sys
 from typing import Any, ClassVar, Dict, Optional
 
@@ -72,6 +73,7 @@ from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 from . import fmu_state  # noqa: E402
 from .variables import VariableTable  # noqa: E402
 
+_le = operator.le
 _TYPE_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _TYPE_CODES = {"Real": 0, "Integer": 1, "Boolean": 2}
 
@@ -141,7 +143,7 @@ class TableSlave:
         # set -> (vrs, key, lower, upper); the host asks with the same lists every step
         no_vrs = ([], slice(0, 0))
         self._get_cache = {t: no_vrs for t in _TYPE_CODES}
-        self._set_cache = {t: no_vrs + (np.empty(0), np.empty(0), False) for t in _TYPE_CODES}
+        self._set_cache = {t: no_vrs + ([], [], False) for t in _TYPE_CODES}
         self._initialized = False
         self._terminated = False
         self._warned_saturation = set()
@@ -287,7 +289,8 @@ class TableSlave:
             self._log_safely(f"do_step at t={current_time} refused: the instance is in the error "
                              f"state since: {self.first_error}", Fmi2Status.error)
             return False
-        if self._refuse("fmi2DoStep"):
+        if self._terminated:
+            self.report_error("fmi2DoStep after fmi2Terminate refused")
             return False
         if not self._initialized:
             self.report_error("do_step called before exit_initialization_mode")
@@ -388,29 +391,32 @@ class TableSlave:
             pass
 
     def _store(self, type_name: str, vrs, values) -> None:
-        if self._refuse(f"set_{type_name.lower()}"):
+        if self._terminated:
+            self.report_error(f"set_{type_name.lower()} after fmi2Terminate refused")
             return
         cached, key, lower, upper, fixed = self._set_cache[type_name]
         if type(vrs) is not list or vrs != cached:
             idx = np.asarray(vrs, dtype=int)
             if not self._check(self._settable[type_name], idx, f"set_{type_name.lower()}"):
                 return
-            key, lower, upper = _index_key(idx), self._lower_finite[idx], self._upper_finite[idx]
+            # the finite bounds as lists: the fast path compares in Python
+            key, lower, upper = _index_key(idx), self._lower_finite[idx].tolist(), self._upper_finite[idx].tolist()
             fixed = bool(self._fixed[idx].any())
             if type(vrs) is list:
                 self._set_cache[type_name] = (list(vrs), key, lower, upper, fixed)
-        x = np.asarray(values, dtype=float)
         if fixed and self._initialized:
             idx = np.asarray(vrs, dtype=int)
             names = [self.variable_table[i].name for i in idx[self._fixed[idx]]]
             self.report_error(f"fixed parameters {names} cannot change after initialization; "
                               "kept their values")
             return
-        # fast path: all finite and within range, so no message and no saturation
-        if x.shape == lower.shape and np.count_nonzero((lower <= x) & (x <= upper)) == x.size:
-            self.values[key] = x
+        # fast path: as many values as references, all finite and within range (NaN
+        # fails the comparisons), so no message and no saturation; for the 14 inputs
+        # Python's comparisons are quicker than numpy's on a converted array
+        if len(values) == len(lower) and all(map(_le, lower, values)) and all(map(_le, values, upper)):
+            self.values[key] = values
             return
-        self._store_checked(np.asarray(vrs, dtype=int), x)
+        self._store_checked(np.asarray(vrs, dtype=int), np.asarray(values, dtype=float))
 
     def _store_checked(self, idx: np.ndarray, x: np.ndarray) -> None:
         """Store with the messages: non-finite values refused, parameters out of range
