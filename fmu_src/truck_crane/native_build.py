@@ -44,7 +44,8 @@ from pathlib import Path
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64", "library_path",
+__all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64", "c_compiler",
+           "mingw_compiler", "library_path",
            "library_name", "source_hash", "load_library", "kernel_layout", "parse_kernel_layout"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -108,11 +109,19 @@ def _cache_dirs() -> list[Path]:
     return [PACKAGE_DIR / "_native", Path(base) / "truck_crane"]
 
 
-def _compiler() -> str | None:
+def c_compiler() -> str | None:
+    """Path of this platform's C compiler (``CC``, else cc, gcc or clang), or None.
+    Also used by crane_fmi's FMU build (its C shim)."""
     for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cc and shutil.which(cc):
             return shutil.which(cc)
     return None
+
+
+def mingw_compiler() -> str | None:
+    """Path of the win64 cross-compiler (``MINGW_CC`` from the environment, else
+    :data:`MINGW_CC`), or None."""
+    return shutil.which(os.environ.get("MINGW_CC", MINGW_CC))
 
 
 def library_path() -> Path | None:
@@ -150,7 +159,7 @@ def build_native(dest: str | os.PathLike | None = None, force: bool = False) -> 
             if existing is not None:
                 _write_layout(existing.parent)
                 return existing
-    cc = _compiler()
+    cc = c_compiler()
     if cc is None:
         raise OSError("no C compiler found (set CC or install gcc/clang) to build the native crane kernel")
     return _build_into(dirs, name, cc, _platform_tag(), (), force)
@@ -168,7 +177,7 @@ def build_native_win64(dest: str | os.PathLike | None = None, force: bool = Fals
     OSError
         mingw-w64 is not installed (``MINGW_CC`` on PATH), or compilation failed.
     """
-    cc = shutil.which(os.environ.get("MINGW_CC", MINGW_CC))
+    cc = mingw_compiler()
     if cc is None:
         raise OSError(f"no {MINGW_CC} found (Debian: apt-get install gcc-mingw-w64-x86-64) "
                       "to cross-compile the native crane kernel for Windows")
