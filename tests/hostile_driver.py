@@ -29,12 +29,12 @@ INT_MAX = 2**31 - 1
 class Host:
     """One FMU2Slave instance with its log captured."""
 
-    def __init__(self, md, unzipped, name="hostile", guid=None):
+    def __init__(self, md, unzipped, name="hostile", guid=None, messages=None):
         self.md = md
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.var = {v.name: v for v in md.modelVariables}
-        self.messages = []
-        self.slave = FMU2Slave(guid=guid or md.guid, unzipDirectory=unzipped,
+        self.messages = messages if messages is not None else []
+        self.slave = FMU2Slave(guid=md.guid if guid is None else guid, unzipDirectory=unzipped,
                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(

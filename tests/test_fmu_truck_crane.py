@@ -12,6 +12,7 @@ stepping from 0 to 0.25 m/s at t = 0.5 s, communication step 0.01 s.
 import importlib.util
 import math
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -490,8 +491,16 @@ def test_docs_variable_list_is_current():
     assert render(text) == text, "run: python -m crane_fmi.tables.truck_crane_docs"
 
 
-def test_ecos_command_preloads_libpython(fmu):
+def test_ecos_command_preloads_libpython_only_for_an_fmu_without_the_shim(fmu, tmp_path):
     from crane_fmi.ecos_command import ecos_command, libpython_path
+    from crane_fmi.shim_build import compiler
     argv, env = ecos_command(fmu, stop_time=0.1, step_size=H)
-    assert libpython_path().is_file() and str(libpython_path()) in env["LD_PRELOAD"]
     assert Path(argv[0]).is_file() and argv[1:4] == ["simulate", "--path", str(fmu.resolve())]
+    if compiler("linux64"):     # the shim loads libpython itself
+        assert "LD_PRELOAD" not in env and env["PYTHONPATH"]
+    raw = tmp_path / "TruckCrane.fmu"      # pythonfmu's own library as the binary
+    with zipfile.ZipFile(fmu) as zf, zipfile.ZipFile(raw, "w") as out:
+        for name in zf.namelist():
+            if name != "binaries/linux64/libpythonfmu-export.so":
+                out.writestr(name, zf.read(name))
+    assert libpython_path().is_file() and str(libpython_path()) in ecos_command(raw)[1]["LD_PRELOAD"]

@@ -8,16 +8,22 @@ the next doStep with an error message in the host's log that names the cause.
 import importlib.util
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
 
+from crane_fmi import shim_build
+
 ROOT = Path(__file__).resolve().parent.parent
 DRIVER = Path(__file__).resolve().parent / "hostile_driver.py"
 FMUS = ["TruckCrane", "LuffHydraulics", "CraneController"]
-FMI_OK, FMI_DISCARD, FMI_FATAL = 0, 2, 4
+FMI_OK, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 2, 3, 4
+CI = bool(os.environ.get("CI"))
 
 
 @pytest.fixture(scope="session")
@@ -30,10 +36,10 @@ def hostile_fmus(tmp_path_factory):
     return {name: dest / f"{name}.fmu" for name in FMUS}
 
 
-def drive(*args, cwd):
+def drive(*args, cwd, driver=DRIVER):
     """Run one suite in a child process; the records, after checking it ended cleanly."""
     env = dict(os.environ, PYTHONPATH=str(ROOT / "fmu_src"))
-    proc = subprocess.run([sys.executable, str(DRIVER), *map(str, args)], capture_output=True,
+    proc = subprocess.run([sys.executable, str(driver), *map(str, args)], capture_output=True,
                           text=True, cwd=cwd, env=env, timeout=600)
     records = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
     last = records[-1]["case"] if records else "(none)"
@@ -93,8 +99,14 @@ def test_calls_out_of_order_or_of_the_wrong_kind_are_refused(hostile_fmus, name,
     refused = [r for c, r in by_case.items() if c.startswith("lifecycle:") and "after" in r
                and c != "lifecycle:get_state_only"]
     assert len(refused) >= 22
+    # String calls (the FMUs have none) are answered by the C shim: fmi2Error at once,
+    # the instance steps on; without the shim the slave refuses the next step
+    shimmed = shim_build.compiler("linux64") is not None
     for r in refused:
-        assert r["worst"] == FMI_DISCARD and r["errors"], r      # refused, with the cause
+        if "_string" in r["case"] and shimmed:
+            assert r["worst"] == FMI_ERROR and r["errors"] and dict(r["statuses"])["doStep"] == FMI_OK, r
+        else:
+            assert r["worst"] == FMI_DISCARD and r["errors"], r  # refused, with the cause
         assert r["after"] == [FMI_OK, FMI_OK], r                 # still answers get and terminate
     assert by_case["lifecycle:get_state_only"]["worst"] == FMI_OK
     assert by_case["lifecycle:step_before_init"]["worst"] == FMI_DISCARD
@@ -147,3 +159,204 @@ def test_a_rigid_rope_paying_out_onto_a_landed_load_is_refused(hostile_fmus, tmp
     first = r["errors"][0]
     assert "hoist.mode = 0 (rigid rope)" in first and "cannot push: the load is on the ground" in first
     assert "use hoist.mode 2" in first and len(first.splitlines()) == 1
+
+
+# ---- the C shim in front of pythonfmu's library (crane_fmi/shim_src) -------------------
+SHIM_DRIVER = Path(__file__).resolve().parent / "shim_driver.py"
+FMI2_FUNCTIONS = re.findall(r"X\((fmi2\w+)\)", (ROOT / "fmu_src/crane_fmi/shim_src/fmi2_shim.h").read_text())
+
+
+def shim_drive(suite, fmu, cwd):
+    return drive(suite, fmu, cwd=cwd, driver=SHIM_DRIVER)
+
+
+def test_the_shim_declares_the_whole_fmi2_co_simulation_api():
+    # FMI 2.0: 25 common functions and 9 of co-simulation, fmi2Functions.h order aside
+    assert len(FMI2_FUNCTIONS) == len(set(FMI2_FUNCTIONS)) == 34
+    assert {"fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2GetDirectionalDerivative",
+            "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate", "fmi2GetStringStatus"} <= set(FMI2_FUNCTIONS)
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_fmu_binaries_are_the_shim_with_pythonfmus_library_beside_it(hostile_fmus, name):
+    import pythonfmu
+    from fmpy import read_model_description
+    md = read_model_description(str(hostile_fmus[name]))
+    assert not [v.name for v in md.modelVariables if v.type == "String"]    # what the shim assumes
+    with zipfile.ZipFile(hostile_fmus[name]) as zf:
+        names = set(zf.namelist())
+        shipped = Path(pythonfmu.__file__).parent / "resources" / "binaries"
+        for platform, own, inner in (("linux64", ".so", "libpythonfmu-export.so"),
+                                     ("win64", ".dll", "pythonfmu-export.dll")):
+            if not (CI or shim_build.compiler(platform)):
+                continue
+            assert f"binaries/{platform}/{name}{own}" in names and f"binaries/{platform}/{inner}" in names
+            assert zf.read(f"binaries/{platform}/{inner}") == (shipped / platform / inner).read_bytes()
+            assert zf.read(f"binaries/{platform}/{name}{own}") != (shipped / platform / inner).read_bytes()
+            assert md.guid.encode() in zf.read(f"binaries/{platform}/{name}{own}")
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_a_wrong_guid_is_refused_with_a_log_line_and_the_right_one_works(hostile_fmus, name, tmp_path):
+    records = {r["case"]: r for r in shim_drive("guid", hostile_fmus[name], tmp_path)}
+    wrong = [r for c, r in records.items() if c != "guid:own"]
+    assert len(wrong) == 13
+    for r in wrong:
+        assert not r["instantiated"], r
+        assert len(r["log"]) == 1 and r["log"][0].startswith("fmi2Instantiate: "), r
+    for r in wrong[:9]:             # fmi2Instantiate: GUID <given> does not match this FMU's <own>
+        # printable ASCII kept, any other byte as "?", "%" doubled (hosts may printf the message)
+        given = "".join(chr(b) if 0x20 <= b < 0x7f else "?" for b in r["guid"].encode()).replace("%", "%%")
+        assert r["log"][0].startswith(f"fmi2Instantiate: GUID {given[:90]}"), r
+        assert r["log"][0].endswith(f"does not match this FMU's {r['own']}"), r
+    assert records["guid:own"]["worst"] == FMI_OK and records["guid:own"]["outputs_finite"]
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_null_and_garbage_pointers_and_string_calls_give_fmi2error_and_the_instance_steps_on(
+        hostile_fmus, name, tmp_path):
+    records = shim_drive("pointers", hostile_fmus[name], tmp_path)
+    cases, after = records[:-1], records[-1]
+    assert len(cases) == 33 and sum(r["expected"] == FMI_ERROR for r in cases) == 29
+    for r in cases:
+        assert r["status"] == r["expected"] and r["step"] == FMI_OK, r
+        if r["expected"] == FMI_ERROR and "no_instance" not in r["case"]:   # with the cause
+            assert len(r["log"]) == 1 and "refused" in r["log"][0], r
+    by_case = {r["case"]: r for r in cases}
+    assert "value reference 0 (the first given) is not a String variable" in \
+        by_case["pointers:set_string_garbage_pointers"]["log"][0]
+    assert after["finite"] and abs(after["t"] - 0.33) < 1e-9, after
+
+
+RAISER = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Raiser(Fmi2Slave):
+    """Raises in do_step: pythonfmu 0.7.0 answers fmi2Fatal."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.x = 1.5
+        self.register_variable(Real("x", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        raise RuntimeError("deliberate failure in do_step")
+'''
+
+
+def test_after_fmi2fatal_nothing_reaches_pythonfmu_and_the_host_survives(tmp_path):
+    # not one of our FMUs (they never let pythonfmu go fatal): a bare pythonfmu slave
+    # that raises, shimmed as ours are. Unshimmed, fmi2Terminate after the fatal step
+    # segfaults the host.
+    (tmp_path / "raiser_slave.py").write_text(RAISER)
+    subprocess.run([sys.executable, "-c", "from pythonfmu.builder import FmuBuilder; "
+                    "FmuBuilder.build_FMU('raiser_slave.py', dest='.')"], cwd=tmp_path, check=True,
+                   capture_output=True)
+    if not shim_build.compiler("linux64"):
+        pytest.skip("no C compiler for the linux64 shim")
+    fmu = tmp_path / "Raiser.fmu"
+    assert "linux64" in shim_build.shim_fmu(fmu, warn=print)
+    (r,) = shim_drive("fatal", fmu, tmp_path)
+    assert r["first"] == FMI_FATAL
+    assert r["later"] == dict.fromkeys(["getReal", "setReal", "doStep", "getBooleanStatus", "reset",
+                                        "terminate"], FMI_FATAL), r
+    assert len(r["refusals"]) == 6 and all("answered fmi2Fatal before" in m for m in r["refusals"]), r
+    assert len(r["freed"]) == 1 and "not passed on after fmi2Fatal" in r["freed"][0], r
+    assert r["other"] == [FMI_OK, 1.5], r       # another instance in the process still answers
+
+
+def _site_packages():
+    import site
+    return os.pathsep.join(p for p in site.getsitepackages() if os.path.isdir(p))
+
+
+def test_a_host_without_python_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler for the C host")
+    try:
+        shim_build.libpython_path()
+    except FileNotFoundError as exc:   # a static interpreter: nothing a C host could embed
+        pytest.skip(str(exc))
+    from fmpy import extract, read_model_description
+    host = tmp_path / "fmu_c_host"
+    subprocess.run([cc, "-O1", "-o", str(host), str(ROOT / "tests" / "fmu_c_host.c"), "-ldl"], check=True)
+    fmu = hostile_fmus["TruckCrane"]
+    md = read_model_description(str(fmu))
+    vr = next(v.valueReference for v in md.modelVariables if v.name == "rope.force")
+    unzipped = Path(extract(str(fmu)))
+    # the environment of a C program: no LD_PRELOAD; PYTHONPATH names where numpy is,
+    # as docs/fmu.md tells users of such hosts (needed for a virtual environment)
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
+    env["PYTHONPATH"] = _site_packages()
+    proc = subprocess.run([str(host), str(unzipped / "binaries/linux64/TruckCrane.so"),
+                           (unzipped / "resources").as_uri(), md.guid, str(vr), "1.0", "0.01"],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    t, value = (float(x.split("=")[1]) for x in proc.stdout.split())
+    # the same run in a Python host (fmpy, in its own process)
+    code = ("import sys; from fmpy import simulate_fmu; r = simulate_fmu(sys.argv[1], stop_time=1.0, "
+            "step_size=0.01, output_interval=0.01, output=['rope.force']); print(repr(float(r['rope.force'][-1])))")
+    ref = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True, check=True)
+    assert t == 1.0 and value == pytest.approx(float(ref.stdout), rel=1e-12), (value, ref.stdout)
+    assert 2.5e4 < value < 4e4, value      # the default 3 t load hangs on the rope
+
+
+def test_the_ecos_command_line_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
+    pytest.importorskip("ecospy")
+    from crane_fmi.ecos_command import ecos_command
+    argv, env = ecos_command(hostile_fmus["TruckCrane"], stop_time=0.5, step_size=0.01)
+    assert "LD_PRELOAD" not in env
+    clean = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
+    proc = subprocess.run(argv, env={**clean, **env}, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    rows = (tmp_path / "TruckCrane.csv").read_text().splitlines()
+    assert len(rows) >= 50 and rows[-1].split(",")[1].strip() in ("0.49", "0.5")
+
+
+def _win64_shim(hostile_fmus, tmp_path):
+    from truck_crane.native_build import mingw_compiler
+    if mingw_compiler() is None or not shutil.which("x86_64-w64-mingw32-objdump"):
+        if CI:
+            pytest.fail("CI must install gcc-mingw-w64-x86-64")
+        pytest.skip("mingw-w64 not installed (Debian: gcc-mingw-w64-x86-64)")
+    with zipfile.ZipFile(hostile_fmus["TruckCrane"]) as zf:
+        zf.extractall(tmp_path / "fmu")
+    return tmp_path / "fmu" / "binaries" / "win64" / "TruckCrane.dll"
+
+
+def test_the_win64_shim_exports_every_fmi2_function_and_needs_only_system_dlls(hostile_fmus, tmp_path):
+    dll = _win64_shim(hostile_fmus, tmp_path)
+    info = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", str(dll)], capture_output=True, text=True,
+                          check=True).stdout
+    assert "file format pei-x86-64" in info
+    exported = set(re.findall(r"^\s+\[\s*\d+\]\s+(\w+)\s*$", info, re.M))
+    assert exported == set(FMI2_FUNCTIONS), exported ^ set(FMI2_FUNCTIONS)
+    imported = {n.lower() for n in re.findall(r"DLL Name: (\S+)", info)}
+    assert imported == {"kernel32.dll", "msvcrt.dll"}, imported     # pythonfmu's DLL is loaded at run time
+
+
+def test_the_win64_shim_under_wine_checks_the_guid_and_reports_a_missing_python(hostile_fmus, tmp_path):
+    dll = _win64_shim(hostile_fmus, tmp_path)
+    wine = shutil.which("wine64") or shutil.which("wine")
+    if wine is None:
+        pytest.skip("wine not installed: the win64 shim was not run")
+    from fmpy import read_model_description
+    from truck_crane.native_build import mingw_compiler
+    exe = tmp_path / "win64_shim_host.exe"
+    subprocess.run([mingw_compiler(), "-O1", "-std=gnu99", "-I", str(ROOT / "fmu_src/crane_fmi/shim_src"),
+                    "-o", str(exe), str(ROOT / "tests/win64_shim_host.c")], check=True)
+    guid = read_model_description(str(hostile_fmus["TruckCrane"])).guid
+    windows_path = "Z:" + str(dll).replace("/", "\\")
+    proc = subprocess.run([wine, str(exe), windows_path, "file:///C:/nowhere/resources", guid],
+                          capture_output=True, text=True, timeout=120, env=dict(os.environ, WINEDEBUG="-all"))
+    lines = proc.stdout.splitlines()
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
+    assert lines[:3] == ["exports missing: 0", "version: 2.0",
+                         f"log 3: fmi2Instantiate: GUID not-this-fmu does not match this FMU's {guid}"], lines
+    assert lines[3] == "wrong guid: NULL"
+    # no Windows Python in wine: pythonfmu's DLL cannot load (python3.dll), said, no crash
+    assert lines[4].startswith("log 3: fmi2Instantiate: cannot load pythonfmu-export.dll beside this DLL "
+                               "(Windows error 126"), lines
+    assert lines[5:] == ["own guid: NULL", "step without instance: 3"], lines

@@ -3,7 +3,8 @@
 :func:`build_fmu` runs :class:`pythonfmu.FmuBuilder`, bundling the project
 packages as resources and adding ``resources/requirements.txt``, then rewrites
 ``modelDescription.xml`` inside the archive with
-:func:`crane_fmi.model_description.complete_model_description`.
+:func:`crane_fmi.model_description.complete_model_description` and puts the C
+shim of :mod:`crane_fmi.shim_build` in front of pythonfmu's binaries.
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from pythonfmu.builder import FmuBuilder
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from .model_description import complete_model_description
+from .shim_build import install_shim
 
 PathLike = Union[str, Path]
 FMU_SRC = Path(__file__).resolve().parent.parent
@@ -50,7 +52,8 @@ def load_slave_class(slave_script: PathLike) -> type:
 #: so not bundled. Fewer files also make each host's extract and clean-up of the FMU
 #: quicker (every simulate_fmu call unzips it and deletes it again).
 BUILD_ONLY = ("truck_crane/derivation", "crane_fmi/builder.py", "crane_fmi/model_description.py",
-              "crane_fmi/ecos_command.py", "crane_fmi/slaves", "crane_fmi/tables/truck_crane_docs.py")
+              "crane_fmi/ecos_command.py", "crane_fmi/slaves", "crane_fmi/tables/truck_crane_docs.py",
+              "crane_fmi/shim_build.py", "crane_fmi/shim_src")
 
 
 def _ignore_for(package: Path):
@@ -180,6 +183,7 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
         entries["modelDescription.xml"], table,
         description=(slave_class.__doc__ or "").strip().splitlines()[0] if slave_class.__doc__ else None,
         default_experiment={"startTime": start, "stopTime": stop, "stepSize": step})
+    install_shim(entries)       # the C shim in front of pythonfmu's library, GUID compiled in
     tmp_path = fmu_path.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp_path, "w", zipfile.ZIP_DEFLATED) as zf:
         for name in sorted(entries):

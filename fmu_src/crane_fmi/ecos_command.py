@@ -1,10 +1,13 @@
 """Command line for running a project FMU (or SSP) in the Ecos CLI.
 
 The ``ecos`` executable that ships with ``ecospy`` is a plain C++ program: it
-has no Python interpreter, but a pythonfmu FMU needs one in the process.
-Preloading ``libpython`` provides it, and ``PYTHONPATH`` points the embedded
-interpreter at this environment's site-packages (numpy, scipy).  This module
-finds both with :mod:`sysconfig` and prints or runs the command::
+has no Python interpreter, but a pythonfmu FMU embeds one. The project's FMUs
+load ``libpython`` themselves (their C shim, :mod:`crane_fmi.shim_build`);
+``PYTHONPATH`` points the embedded interpreter at this environment's
+site-packages (numpy, scipy), needed where they are not the interpreter's own
+(a virtual environment). Only an FMU built without the shim (no C compiler at
+build time) also needs ``libpython`` preloaded: :func:`ecos_command` adds
+``LD_PRELOAD`` for those. This module prints or runs the command::
 
     python -m crane_fmi.ecos_command dist/TruckCrane.fmu --stop-time 5 --step-size 0.01
     python -m crane_fmi.ecos_command dist/TruckCrane.fmu --exec      # run it
@@ -16,6 +19,7 @@ directory.
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import shlex
 import shutil
@@ -23,29 +27,28 @@ import site
 import stat
 import subprocess
 import sys
-import sysconfig
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
+from .shim_build import INNER, libpython_path       # libpython_path: public here too
 
-def libpython_path() -> Path:
-    """Shared ``libpython`` of the running interpreter.
 
-    Raises
-    ------
-    FileNotFoundError
-        If the interpreter was built without a shared library (``--enable-shared``).
-    """
-    names = [sysconfig.get_config_var(k) for k in ("INSTSONAME", "LDLIBRARY")]
-    dirs = [sysconfig.get_config_var(k) for k in ("LIBDIR", "LIBPL")] + [sys.base_prefix + "/lib"]
-    for name in filter(None, names):
-        for d in filter(None, dirs):
-            candidate = Path(d) / name
-            if candidate.is_file() and candidate.suffix != ".a":
-                return candidate
-    raise FileNotFoundError(f"no shared libpython found (looked for {names} in {dirs}); "
-                            "the interpreter must be built with --enable-shared")
+def needs_preload(path) -> bool:
+    """True unless every FMU in ``path`` (an .fmu, or an .ssp carrying .fmu files) has
+    the C shim in front of pythonfmu's Linux library (which then loads libpython
+    itself); True also for anything that cannot be read as such."""
+    def shimmed(archive: zipfile.ZipFile) -> bool:
+        return f"binaries/linux64/{INNER['linux64'][1]}" in archive.namelist()
+    try:
+        with zipfile.ZipFile(path) as zf:
+            if str(path).lower().endswith(".fmu"):
+                return not shimmed(zf)
+            inner = [n for n in zf.namelist() if n.lower().endswith(".fmu")]
+            return not inner or not all(shimmed(zipfile.ZipFile(io.BytesIO(zf.read(n)))) for n in inner)
+    except (OSError, zipfile.BadZipFile):
+        return True
 
 
 def ecos_executable() -> Path:
@@ -72,8 +75,9 @@ def ecos_command(path, stop_time: float = 1.0, step_size: float = 0.01,
     -------
     argv : list of str
     env : dict of str to str
-        Only the variables to add: ``LD_PRELOAD`` (libpython) and ``PYTHONPATH``
-        (this environment's site-packages, then any existing ``PYTHONPATH``).
+        Only the variables to add: ``PYTHONPATH`` (this environment's site-packages,
+        then any existing ``PYTHONPATH``) and, on Linux for FMUs without the shim
+        (:func:`needs_preload`), ``LD_PRELOAD`` (libpython).
     """
     argv = [str(ecos_executable()), "simulate", "--path", str(Path(path).resolve()),
             "--stopTime", repr(float(stop_time)), "--stepSize", repr(float(step_size)), *(extra or [])]
@@ -81,7 +85,7 @@ def ecos_command(path, stop_time: float = 1.0, step_size: float = 0.01,
     if os.environ.get("PYTHONPATH"):
         paths.append(os.environ["PYTHONPATH"])
     env = {"PYTHONPATH": os.pathsep.join(paths)}
-    if os.name != "nt":
+    if os.name != "nt" and needs_preload(path):
         preload = [str(libpython_path())] + ([os.environ["LD_PRELOAD"]] if os.environ.get("LD_PRELOAD") else [])
         env["LD_PRELOAD"] = " ".join(preload)
     return argv, env

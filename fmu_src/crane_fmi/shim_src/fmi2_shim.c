@@ -1,0 +1,417 @@
+/* A thin C front for pythonfmu 0.7.0's export library.
+ *
+ * The FMU's binaries/<platform>/<modelIdentifier>.{so,dll} is this shim; pythonfmu's
+ * library sits beside it under its own name (INNER_NAME) and gets every fmi2 call the
+ * shim does not answer itself. The shim adds what pythonfmu's C++ wrapper lacks:
+ *  - fmi2Instantiate checks the GUID against the FMU's own (pythonfmu ignores it);
+ *  - NULL arguments pythonfmu would dereference are refused with fmi2Error;
+ *  - fmi2GetString/fmi2SetString are answered here: the FMUs have no String
+ *    variables, and pythonfmu's conversion of the C strings can fail fatally;
+ *  - after pythonfmu returned fmi2Fatal for an instance, nothing more reaches it:
+ *    pythonfmu releases its slave when it goes fatal, so a later call or
+ *    fmi2FreeInstance would touch freed memory (a leak is better than a double free);
+ *  - on Linux, libpython is made global before pythonfmu's library is loaded, so a
+ *    host without Python needs no LD_PRELOAD (pythonfmu's library does not link
+ *    libpython, and numpy's extension modules look its symbols up globally).
+ *
+ * crane_fmi/shim_build.py writes shim_config.h, which defines SHIM_LIBPYTHON (the
+ * building interpreter's libpython) and SHIM_LIBPYTHON_SONAME (tried where that path
+ * does not exist), and links each FMU's own GUID in as shim_guid (one small C file
+ * per FMU, so that this file is compiled once per platform and interpreter).
+ */
+#ifdef _WIN32
+#define _WIN32_WINNT 0x0600        /* InitOnceExecuteOnce */
+#define __USE_MINGW_ANSI_STDIO 1   /* C99 printf formats (%zu) */
+#include <windows.h>
+#define INNER_NAME L"pythonfmu-export.dll"
+#else
+#define _GNU_SOURCE                /* dladdr, RTLD_DEFAULT */
+#include <dlfcn.h>
+#include <pthread.h>
+#define INNER_NAME "libpythonfmu-export.so"
+#endif
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2_shim.h"
+#include "shim_config.h"
+
+extern const char shim_guid[];      /* this FMU's, as in its modelDescription.xml */
+
+/* ---- pythonfmu's functions, looked up once ------------------------------------ */
+#define POINTER(f) static __typeof__(f) *inner_##f;
+FMI2_FUNCTIONS(POINTER)
+#undef POINTER
+
+static char load_error[700];       /* empty once everything was found */
+
+#ifdef _WIN32
+static BOOL CALLBACK load_inner(PINIT_ONCE once, PVOID param, PVOID *context)
+{
+    HMODULE self, lib;
+    wchar_t path[MAX_PATH + 64];
+    (void)once, (void)param, (void)context;
+    /* the inner library is found beside this DLL, wherever the host extracted it */
+    if (!GetModuleHandleExW(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS | GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                            (LPCWSTR)(void *)&fmi2Instantiate, &self)) {
+        snprintf(load_error, sizeof load_error, "cannot find this DLL's path (Windows error %lu)", GetLastError());
+        return TRUE;
+    }
+    DWORD n = GetModuleFileNameW(self, path, MAX_PATH);
+    wchar_t *slash = wcsrchr(path, L'\\');
+    if (n == 0 || n >= MAX_PATH || !slash) {
+        snprintf(load_error, sizeof load_error, "cannot find this DLL's path (Windows error %lu)", GetLastError());
+        return TRUE;
+    }
+    wcscpy(slash + 1, INNER_NAME);
+    /* altered search path: the DLLs it needs are looked for in its own folder first */
+    lib = LoadLibraryExW(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
+    if (!lib) {
+        DWORD err = GetLastError();
+        snprintf(load_error, sizeof load_error, "cannot load %ls beside this DLL (Windows error %lu%s)",
+                 INNER_NAME, err, err == ERROR_MOD_NOT_FOUND
+                 ? ": a DLL it needs was not found; is a Python 3 with python3.dll on PATH?" : "");
+        return TRUE;
+    }
+#define RESOLVE(f)                                                                          \
+    if (!(inner_##f = (__typeof__(f) *)(void *)GetProcAddress(lib, #f)) && !load_error[0]) \
+        snprintf(load_error, sizeof load_error, "%ls does not export %s", INNER_NAME, #f);
+    FMI2_FUNCTIONS(RESOLVE)
+    return TRUE;
+}
+
+static INIT_ONCE load_once = INIT_ONCE_STATIC_INIT;
+static void load(void) { InitOnceExecuteOnce(&load_once, load_inner, NULL, NULL); }
+#else
+static void load_inner(void)
+{
+    Dl_info info;
+    char path[4096];
+    void *lib;
+    if (!dladdr((void *)&fmi2Instantiate, &info) || !info.dli_fname ||
+        strlen(info.dli_fname) + sizeof INNER_NAME >= sizeof path) {
+        snprintf(load_error, sizeof load_error, "cannot find this library's path");
+        return;
+    }
+    strcpy(path, info.dli_fname);
+    char *slash = strrchr(path, '/');
+    strcpy(slash ? slash + 1 : path, INNER_NAME);
+    /* A host with Python (fmpy) has libpython's symbols already. Otherwise load it
+     * with RTLD_GLOBAL: pythonfmu's library and numpy's extensions resolve
+     * Python's C API from the global scope. If neither name loads, the dlopen below
+     * reports the first missing Python symbol. */
+    if (!dlsym(RTLD_DEFAULT, "Py_IsInitialized") && !dlopen(SHIM_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL))
+        dlopen(SHIM_LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL);
+    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        snprintf(load_error, sizeof load_error, "cannot load %s: %s", INNER_NAME, dlerror());
+        return;
+    }
+#define RESOLVE(f)                                                         \
+    if (!(inner_##f = (__typeof__(f) *)dlsym(lib, #f)) && !load_error[0]) \
+        snprintf(load_error, sizeof load_error, "%s does not export %s", INNER_NAME, #f);
+    FMI2_FUNCTIONS(RESOLVE)
+}
+
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static void load(void) { pthread_once(&load_once, load_inner); }
+#endif
+
+/* ---- instances and logging ---------------------------------------------------- */
+typedef struct {
+    fmi2Component inner;            /* pythonfmu's instance */
+    fmi2CallbackFunctions cb;       /* the host's callbacks (logger never NULL here) */
+    char name[128];
+    int fatal;                      /* pythonfmu answered fmi2Fatal once */
+} Shim;
+
+static void silent(fmi2ComponentEnvironment env, fmi2String name, fmi2Status s, fmi2String cat, fmi2String msg, ...)
+{
+    (void)env, (void)name, (void)s, (void)cat, (void)msg;
+}
+
+/* Log through the host's logger. The host may treat the message as a printf format
+ * (FMI 2.0, 2.1.5), and parts of it come from the host's arguments: '%' is doubled
+ * and anything but printable ASCII becomes '?'. */
+static void say(const fmi2CallbackFunctions *cb, const char *instance, fmi2Status status, const char *fmt, ...)
+{
+    char raw[512], msg[1024];
+    size_t j = 0;
+    va_list ap;
+    if (!cb || !cb->logger)
+        return;
+    va_start(ap, fmt);
+    vsnprintf(raw, sizeof raw, fmt, ap);
+    va_end(ap);
+    for (const char *p = raw; *p && j + 2 < sizeof msg; p++) {
+        unsigned char c = (unsigned char)*p;
+        if (c == '%')
+            msg[j++] = '%';
+        msg[j++] = (c >= 0x20 && c < 0x7f) ? (char)c : '?';
+    }
+    msg[j] = '\0';
+    cb->logger(cb->componentEnvironment, instance ? instance : "", status,
+               status == fmi2Fatal ? "logStatusFatal" : status == fmi2Error ? "logStatusError" : "logStatusWarning",
+               msg);
+}
+
+/* fmi2OK if the call may go to pythonfmu; else the status to answer. */
+static fmi2Status usable(Shim *s, const char *fn)
+{
+    if (!s)                      /* nothing to log through */
+        return fmi2Error;
+    if (s->fatal) {
+        say(&s->cb, s->name, fmi2Fatal, "%s: refused: this instance answered fmi2Fatal before; "
+            "only fmi2FreeInstance may follow (FMI 2.0, 2.1.3)", fn);
+        return fmi2Fatal;
+    }
+    return fmi2OK;
+}
+
+static fmi2Status seen(Shim *s, fmi2Status status)
+{
+    if (status == fmi2Fatal)
+        s->fatal = 1;
+    return status;
+}
+
+static fmi2Status refuse(Shim *s, const char *fn, const char *why)
+{
+    say(&s->cb, s->name, fmi2Error, "%s: refused: %s", fn, why);
+    return fmi2Error;
+}
+
+#define SHIM(c, fn)                         \
+    Shim *s = (Shim *)(c);                  \
+    {                                       \
+        fmi2Status u_ = usable(s, fn);      \
+        if (u_ != fmi2OK)                   \
+            return u_;                      \
+    }
+#define NEED(ok, fn, why)                   \
+    if (!(ok))                              \
+        return refuse(s, fn, why);
+#define ARRAYS(fn) NEED(nvr == 0 || (vr && value), fn, "vr or value is NULL with nvr > 0")
+
+/* ---- the FMI 2.0 functions ---------------------------------------------------- */
+const char *fmi2GetTypesPlatform(void) { return "default"; }
+const char *fmi2GetVersion(void) { return "2.0"; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    const char *fn = "fmi2Instantiate";
+    if (!functions)             /* no logger to say why */
+        return NULL;
+    if (!instanceName || !fmuResourceLocation) {
+        say(functions, instanceName, fmi2Error, "%s: instanceName or fmuResourceLocation is NULL", fn);
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, shim_guid) != 0) {
+        say(functions, instanceName, fmi2Error, "%s: GUID %.100s does not match this FMU's %s", fn,
+            fmuGUID ? fmuGUID : "(NULL)", shim_guid);
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        say(functions, instanceName, fmi2Error, "%s: fmuType %d: this FMU is for co-simulation only (%d)",
+            fn, (int)fmuType, (int)fmi2CoSimulation);
+        return NULL;
+    }
+    load();
+    if (load_error[0]) {
+        say(functions, instanceName, fmi2Error, "%s: %s", fn, load_error);
+        return NULL;
+    }
+    Shim *s = calloc(1, sizeof *s);
+    if (!s) {
+        say(functions, instanceName, fmi2Error, "%s: out of memory", fn);
+        return NULL;
+    }
+    s->cb = *functions;         /* pythonfmu keeps a pointer: give it one that lives as long */
+    if (!s->cb.logger)
+        s->cb.logger = silent;  /* pythonfmu would call a NULL logger */
+    snprintf(s->name, sizeof s->name, "%s", instanceName);
+    s->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->cb, visible,
+                                     loggingOn);
+    if (!s->inner) {
+        free(s);
+        return NULL;
+    }
+    return s;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    if (!s)
+        return;
+    if (s->fatal) {             /* pythonfmu released its slave already: leave it, and our copy */
+        say(&s->cb, s->name, fmi2Warning, "fmi2FreeInstance: not passed on after fmi2Fatal: pythonfmu "
+            "released this instance's slave already, freeing it again could crash the host");
+        return;
+    }
+    inner_fmi2FreeInstance(s->inner);
+    free(s);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String categories[])
+{
+    SHIM(c, "fmi2SetDebugLogging")
+    NEED(n == 0 || categories, "fmi2SetDebugLogging", "categories is NULL with nCategories > 0")
+    for (size_t i = 0; i < n; i++)
+        NEED(categories[i], "fmi2SetDebugLogging", "a category is NULL")
+    return seen(s, inner_fmi2SetDebugLogging(s->inner, loggingOn, n, categories));
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stopDefined, fmi2Real stop)
+{
+    SHIM(c, "fmi2SetupExperiment")
+    return seen(s, inner_fmi2SetupExperiment(s->inner, tolDefined, tol, start, stopDefined, stop));
+}
+
+/* Calls with the instance as their only argument. */
+#define PLAIN(f)                              \
+    fmi2Status f(fmi2Component c)             \
+    {                                         \
+        SHIM(c, #f)                           \
+        return seen(s, inner_##f(s->inner));  \
+    }
+PLAIN(fmi2EnterInitializationMode)
+PLAIN(fmi2ExitInitializationMode)
+PLAIN(fmi2Terminate)
+PLAIN(fmi2Reset)
+PLAIN(fmi2CancelStep)
+
+/* Get/set of Real, Integer and Boolean values. */
+#define VALUES(f, type)                                                 \
+    fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) \
+    {                                                                   \
+        SHIM(c, #f)                                                     \
+        ARRAYS(#f)                                                      \
+        return seen(s, inner_##f(s->inner, vr, nvr, value));            \
+    }
+VALUES(fmi2GetReal, fmi2Real)
+VALUES(fmi2GetInteger, fmi2Integer)
+VALUES(fmi2GetBoolean, fmi2Boolean)
+VALUES(fmi2SetReal, const fmi2Real)
+VALUES(fmi2SetInteger, const fmi2Integer)
+VALUES(fmi2SetBoolean, const fmi2Boolean)
+
+/* No String variables in these FMUs: answered here, never passed on. */
+static fmi2Status no_strings(Shim *s, const char *fn, const fmi2ValueReference vr[], size_t nvr)
+{
+    if (nvr == 0)
+        return fmi2OK;
+    if (!vr)
+        return refuse(s, fn, "vr is NULL with nvr > 0");
+    say(&s->cb, s->name, fmi2Error, "%s: refused: value reference %u%s is not a String variable "
+        "(this FMU has none)", fn, vr[0], nvr > 1 ? " (the first given)" : "");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    SHIM(c, "fmi2GetString")
+    (void)value;
+    return no_strings(s, "fmi2GetString", vr, nvr);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    SHIM(c, "fmi2SetString")
+    (void)value;
+    return no_strings(s, "fmi2SetString", vr, nvr);
+}
+
+/* FMU states: the pointers pythonfmu would dereference. */
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    SHIM(c, "fmi2GetFMUstate")
+    NEED(state, "fmi2GetFMUstate", "FMUstate is NULL")
+    return seen(s, inner_fmi2GetFMUstate(s->inner, state));
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    SHIM(c, "fmi2SetFMUstate")
+    NEED(state, "fmi2SetFMUstate", "FMUstate is NULL")
+    return seen(s, inner_fmi2SetFMUstate(s->inner, state));
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    SHIM(c, "fmi2FreeFMUstate")
+    NEED(state, "fmi2FreeFMUstate", "FMUstate is NULL")
+    if (!*state)                /* FMI 2.0, 2.1.8: a NULL state is ignored */
+        return fmi2OK;
+    return seen(s, inner_fmi2FreeFMUstate(s->inner, state));
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{
+    SHIM(c, "fmi2SerializedFMUstateSize")
+    NEED(state && size, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL")
+    return seen(s, inner_fmi2SerializedFMUstateSize(s->inner, state, size));
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
+{
+    SHIM(c, "fmi2SerializeFMUstate")
+    NEED(state && (bytes || size == 0), "fmi2SerializeFMUstate", "FMUstate is NULL, or bytes with size > 0")
+    return seen(s, inner_fmi2SerializeFMUstate(s->inner, state, bytes, size));
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
+{
+    SHIM(c, "fmi2DeSerializeFMUstate")
+    NEED(state && (bytes || size == 0), "fmi2DeSerializeFMUstate", "FMUstate is NULL, or bytes with size > 0")
+    return seen(s, inner_fmi2DeSerializeFMUstate(s->inner, bytes, size, state));
+}
+
+/* Derivatives: not provided by these FMUs; pythonfmu answers fmi2Error itself. */
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    SHIM(c, "fmi2GetDirectionalDerivative")
+    return seen(s, inner_fmi2GetDirectionalDerivative(s->inner, vUnknown, nUnknown, vKnown, nKnown, dvKnown,
+                                                      dvUnknown));
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    SHIM(c, "fmi2SetRealInputDerivatives")
+    return seen(s, inner_fmi2SetRealInputDerivatives(s->inner, vr, nvr, order, value));
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    SHIM(c, "fmi2GetRealOutputDerivatives")
+    return seen(s, inner_fmi2GetRealOutputDerivatives(s->inner, vr, nvr, order, value));
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    SHIM(c, "fmi2DoStep")
+    return seen(s, inner_fmi2DoStep(s->inner, t, h, noSetFMUStatePriorToCurrentPoint));
+}
+
+/* Status inquiries: the value pointer is written by pythonfmu. */
+#define STATUS(f, type)                                                    \
+    fmi2Status f(fmi2Component c, const fmi2StatusKind kind, type *value)  \
+    {                                                                      \
+        SHIM(c, #f)                                                        \
+        NEED(value, #f, "value is NULL")                                   \
+        return seen(s, inner_##f(s->inner, kind, value));                  \
+    }
+STATUS(fmi2GetStatus, fmi2Status)
+STATUS(fmi2GetRealStatus, fmi2Real)
+STATUS(fmi2GetIntegerStatus, fmi2Integer)
+STATUS(fmi2GetBooleanStatus, fmi2Boolean)
+STATUS(fmi2GetStringStatus, fmi2String)

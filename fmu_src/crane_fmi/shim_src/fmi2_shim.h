@@ -1,0 +1,96 @@
+/* The FMI 2.0 co-simulation interface, as far as the shim needs it (types and the
+ * 34 functions it exports), written from the FMI 2.0 specification, sections 2.1.2-2.1.5
+ * and 4.2. Types are the standard's "default" platform types. */
+#ifndef FMI2_SHIM_H
+#define FMI2_SHIM_H
+
+#include <stddef.h>
+
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String instanceName, fmi2Status,
+                                   fmi2String category, fmi2String message, ...);
+typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
+typedef void (*fmi2CallbackFreeMemory)(void *);
+typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
+
+typedef struct {
+    fmi2CallbackLogger logger;
+    fmi2CallbackAllocateMemory allocateMemory;
+    fmi2CallbackFreeMemory freeMemory;
+    fmi2StepFinished stepFinished;
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+#ifdef _WIN32
+#define FMI2_EXPORT __declspec(dllexport)
+#else
+#define FMI2_EXPORT __attribute__((visibility("default")))
+#endif
+
+#define VR const fmi2ValueReference vr[]
+FMI2_EXPORT const char *fmi2GetTypesPlatform(void);
+FMI2_EXPORT const char *fmi2GetVersion(void);
+FMI2_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
+FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                          const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+FMI2_EXPORT void fmi2FreeInstance(fmi2Component);
+FMI2_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
+FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component);
+FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component);
+FMI2_EXPORT fmi2Status fmi2Terminate(fmi2Component);
+FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component);
+FMI2_EXPORT fmi2Status fmi2GetReal(fmi2Component, VR, size_t, fmi2Real[]);
+FMI2_EXPORT fmi2Status fmi2GetInteger(fmi2Component, VR, size_t, fmi2Integer[]);
+FMI2_EXPORT fmi2Status fmi2GetBoolean(fmi2Component, VR, size_t, fmi2Boolean[]);
+FMI2_EXPORT fmi2Status fmi2GetString(fmi2Component, VR, size_t, fmi2String[]);
+FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component, VR, size_t, const fmi2Real[]);
+FMI2_EXPORT fmi2Status fmi2SetInteger(fmi2Component, VR, size_t, const fmi2Integer[]);
+FMI2_EXPORT fmi2Status fmi2SetBoolean(fmi2Component, VR, size_t, const fmi2Boolean[]);
+FMI2_EXPORT fmi2Status fmi2SetString(fmi2Component, VR, size_t, const fmi2String[]);
+FMI2_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component, fmi2FMUstate *);
+FMI2_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component, fmi2FMUstate);
+FMI2_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component, fmi2FMUstate *);
+FMI2_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component, fmi2FMUstate, size_t *);
+FMI2_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component, fmi2FMUstate, fmi2Byte[], size_t);
+FMI2_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component, const fmi2Byte[], size_t, fmi2FMUstate *);
+FMI2_EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component, VR, size_t, const fmi2ValueReference[],
+                                                    size_t, const fmi2Real[], fmi2Real[]);
+FMI2_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component, VR, size_t, const fmi2Integer[],
+                                                   const fmi2Real[]);
+FMI2_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component, VR, size_t, const fmi2Integer[], fmi2Real[]);
+FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+FMI2_EXPORT fmi2Status fmi2CancelStep(fmi2Component);
+FMI2_EXPORT fmi2Status fmi2GetStatus(fmi2Component, const fmi2StatusKind, fmi2Status *);
+FMI2_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component, const fmi2StatusKind, fmi2Real *);
+FMI2_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component, const fmi2StatusKind, fmi2Integer *);
+FMI2_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component, const fmi2StatusKind, fmi2Boolean *);
+FMI2_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component, const fmi2StatusKind, fmi2String *);
+#undef VR
+
+/* Every function pythonfmu's library must provide, in one list (X-macro). */
+#define FMI2_FUNCTIONS(X)                                                                        \
+    X(fmi2GetTypesPlatform) X(fmi2GetVersion) X(fmi2SetDebugLogging) X(fmi2Instantiate)          \
+    X(fmi2FreeInstance) X(fmi2SetupExperiment) X(fmi2EnterInitializationMode)                    \
+    X(fmi2ExitInitializationMode) X(fmi2Terminate) X(fmi2Reset) X(fmi2GetReal) X(fmi2GetInteger) \
+    X(fmi2GetBoolean) X(fmi2GetString) X(fmi2SetReal) X(fmi2SetInteger) X(fmi2SetBoolean)         \
+    X(fmi2SetString) X(fmi2GetFMUstate) X(fmi2SetFMUstate) X(fmi2FreeFMUstate)                   \
+    X(fmi2SerializedFMUstateSize) X(fmi2SerializeFMUstate) X(fmi2DeSerializeFMUstate)            \
+    X(fmi2GetDirectionalDerivative) X(fmi2SetRealInputDerivatives)                               \
+    X(fmi2GetRealOutputDerivatives) X(fmi2DoStep) X(fmi2CancelStep) X(fmi2GetStatus)             \
+    X(fmi2GetRealStatus) X(fmi2GetIntegerStatus) X(fmi2GetBooleanStatus) X(fmi2GetStringStatus)
+
+#endif

@@ -1,0 +1,181 @@
+"""Calls only a C host can make, sent through fmpy's FMU2Slave to the FMU's C shim
+(crane_fmi/shim_src): wrong GUIDs, NULL and garbage pointers, String calls, calls
+after fmi2Fatal. Run by tests/test_fmu_shim.py in a subprocess (a crash fails the
+test); prints one JSON record per case, like hostile_driver.py.
+
+    python shim_driver.py guid|pointers|fatal FMU
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import sys
+from ctypes import POINTER, byref, c_char_p, c_size_t, c_void_p, cast
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Boolean, fmi2FMUstate, fmi2Integer, fmi2Real, fmi2String, fmi2ValueReference
+
+from hostile_driver import Host, emit
+
+GARBAGE = 0x10        # an address no process maps: pythonfmu reading a string there would crash
+
+
+def status_of(function, *args):
+    """FMI status of one raw call (fmpy raises above fmi2Warning)."""
+    try:
+        function(*args)
+        return 0
+    except FMICallException as exc:
+        return exc.status
+
+
+def guid_cases(md, unzipped):
+    """fmi2Instantiate with GUIDs other than the FMU's, then with its own."""
+    own = md.guid
+    wrong = {
+        "other": "00000000-0000-0000-0000-000000000000",
+        "one_char_changed": own[:-1] + ("0" if own[-1] != "0" else "1"),
+        "empty": "", "braced": "{" + own + "}", "trailing_space": own + " ",
+        "upper_case": own.upper() if own.upper() != own else own + "X",
+        "printf_format": "%s%s%n%x", "long": "x" * 10000, "non_ascii": "gu\u00efd\u2603",
+    }
+    for label, guid in wrong.items():
+        messages = []
+        try:
+            Host(md, unzipped, f"guid_{label}", guid=guid, messages=messages)
+            instantiated = True
+        except Exception:           # fmpy: "Failed to instantiate model" (fmi2Instantiate gave NULL)
+            instantiated = False
+        emit(dict(case=f"guid:{label}", instantiated=instantiated, guid=guid[:100], own=own,
+                  log=[m for _, m in messages]))
+    # NULL arguments and the wrong type, through the raw function
+    host = Host(md, unzipped, "raw")
+    uri = f"file://{os.path.abspath(unzipped)}/resources".encode()
+    raw = {
+        "guid_null": (b"raw", 1, None, uri), "instance_name_null": (None, 1, own.encode(), uri),
+        "resources_null": (b"raw", 1, own.encode(), None), "model_exchange": (b"raw", 0, own.encode(), uri),
+    }
+    for label, (name, kind, guid, resources) in raw.items():
+        host.messages.clear()
+        component = host.slave.fmi2Instantiate(name, kind, guid, resources, byref(host._cb), 0, 0)
+        emit(dict(case=f"guid:{label}", instantiated=bool(component), log=[m for _, m in host.messages]))
+    host.start()                   # the FMU's own GUID: works
+    host.call("doStep", 0.0, 0.01)
+    emit(host.record("guid:own", outputs_finite=all(math.isfinite(x) for x in host.outputs())))
+
+
+def pointer_cases(md, unzipped):
+    """NULL and garbage pointers and String calls on an initialized instance: each
+    refused with fmi2Error and a log line; the instance steps on afterwards."""
+    host = Host(md, unzipped, "pointers")
+    host.start()
+    s, c = host.slave, host.slave.component
+    real_out = next(v for v in md.modelVariables if v.causality == "output" and v.type == "Real")
+    vr1 = (fmi2ValueReference * 1)(real_out.valueReference)
+    vr2 = (fmi2ValueReference * 2)(0, 1)
+    garbage = (fmi2String * 2)(cast(c_void_p(GARBAGE), c_char_p), cast(c_void_p(GARBAGE + 8), c_char_p))
+    strings_out = (fmi2String * 2)()
+    state = fmi2FMUstate()
+    s.fmi2GetFMUstate(c, byref(state))
+    size = c_size_t()
+    null_state = fmi2FMUstate()
+    cases = {
+        # String calls: this FMU has no Strings; nvr 0 is a valid empty call
+        "get_string_none": (0, s.fmi2GetString, c, None, 0, None),
+        "set_string_none": (0, s.fmi2SetString, c, None, 0, None),
+        "get_string_vr0": (3, s.fmi2GetString, c, vr2, 2, strings_out),
+        "set_string_garbage_pointers": (3, s.fmi2SetString, c, vr2, 2, garbage),
+        "set_string_value_null": (3, s.fmi2SetString, c, vr2, 2, None),
+        "set_string_garbage_array": (3, s.fmi2SetString, c, vr2, 2, cast(c_void_p(GARBAGE), POINTER(fmi2String))),
+        "get_string_vr_null": (3, s.fmi2GetString, c, None, 3, strings_out),
+        # value arrays
+        "get_real_value_null": (3, s.fmi2GetReal, c, vr1, 1, None),
+        "get_real_vr_null": (3, s.fmi2GetReal, c, None, 1, (fmi2Real * 1)()),
+        "set_real_value_null": (3, s.fmi2SetReal, c, vr1, 1, None),
+        "get_integer_value_null": (3, s.fmi2GetInteger, c, vr1, 1, None),
+        "set_integer_vr_null": (3, s.fmi2SetInteger, c, None, 1, (fmi2Integer * 1)()),
+        "get_boolean_value_null": (3, s.fmi2GetBoolean, c, vr1, 1, None),
+        "set_boolean_value_null": (3, s.fmi2SetBoolean, c, vr1, 1, None),
+        "get_real_none": (0, s.fmi2GetReal, c, None, 0, None),
+        # logging categories
+        "debug_logging_categories_null": (3, s.fmi2SetDebugLogging, c, 1, 2, None),
+        "debug_logging_category_null": (3, s.fmi2SetDebugLogging, c, 1, 2, (fmi2String * 2)(b"logAll", None)),
+        # FMU states
+        "get_state_null": (3, s.fmi2GetFMUstate, c, None),
+        "set_state_null": (3, s.fmi2SetFMUstate, c, None),
+        "free_state_null": (3, s.fmi2FreeFMUstate, c, None),
+        "free_state_pointing_to_null": (0, s.fmi2FreeFMUstate, c, byref(null_state)),
+        "state_size_null": (3, s.fmi2SerializedFMUstateSize, c, state, None),
+        "state_size_of_null": (3, s.fmi2SerializedFMUstateSize, c, None, byref(size)),
+        "serialize_bytes_null": (3, s.fmi2SerializeFMUstate, c, state, None, 100),
+        "deserialize_bytes_null": (3, s.fmi2DeSerializeFMUstate, c, None, 100, byref(null_state)),
+        "deserialize_state_null": (3, s.fmi2DeSerializeFMUstate, c, (ctypes.c_char * 4)(), 4, None),
+        # status inquiries
+        "real_status_null": (3, s.fmi2GetRealStatus, c, 2, None),
+        "boolean_status_null": (3, s.fmi2GetBooleanStatus, c, 3, None),
+        "status_null": (3, s.fmi2GetStatus, c, 0, None),
+        "string_status_null": (3, s.fmi2GetStringStatus, c, 1, None),
+        # no instance: nothing to log through
+        "step_no_instance": (3, s.fmi2DoStep, None, 0.0, 0.01, 1),
+        "get_real_no_instance": (3, s.fmi2GetReal, None, vr1, 1, (fmi2Real * 1)()),
+        "terminate_no_instance": (3, s.fmi2Terminate, None),
+    }
+    t = 0.0
+    for label, (expected, function, *args) in cases.items():
+        host.messages.clear()
+        status = status_of(function, *args)
+        step = status_of(s.fmi2DoStep, c, t, 0.01, 1)       # the instance steps on
+        t += 0.01
+        emit(dict(case=f"pointers:{label}", status=status, expected=expected, step=step,
+                  log=[m for _, m in host.messages]))
+    s.fmi2FreeInstance(None)                               # ignored
+    out = host.outputs()
+    emit(dict(case="pointers:after_all", finite=all(math.isfinite(x) for x in out), t=t,
+              free_null=True, log=[m for _, m in host.messages]))
+
+
+def fatal_cases(md, unzipped):
+    """An FMU whose slave raises in do_step (pythonfmu answers fmi2Fatal): every later
+    call on that instance is refused, fmi2FreeInstance is not passed on, another
+    instance in the same process still works, and the process exits cleanly."""
+    host = Host(md, unzipped, "fatal")
+    other = Host(md, unzipped, "other")
+    host.start()
+    other.start()
+    s, c = host.slave, host.slave.component
+    vr = (fmi2ValueReference * 1)(0)
+    value = (fmi2Real * 1)()
+    flag = fmi2Boolean()
+    first = status_of(s.fmi2DoStep, c, 0.0, 0.1, 1)
+    host.messages.clear()
+    later = {
+        "getReal": status_of(s.fmi2GetReal, c, vr, 1, value),
+        "setReal": status_of(s.fmi2SetReal, c, vr, 1, value),
+        "doStep": status_of(s.fmi2DoStep, c, 0.1, 0.1, 1),
+        "getBooleanStatus": status_of(s.fmi2GetBooleanStatus, c, 3, byref(flag)),
+        "reset": status_of(s.fmi2Reset, c),
+        "terminate": status_of(s.fmi2Terminate, c),
+    }
+    refusals = [m for _, m in host.messages]
+    s.fmi2FreeInstance(c)
+    freed = [m for _, m in host.messages][len(refusals):]
+    other_value = status_of(other.slave.fmi2GetReal, other.slave.component, vr, 1, value), value[0]
+    emit(dict(case="fatal", first=first, later=later, refusals=refusals, freed=freed,
+              other=list(other_value)))
+
+
+def main(argv):
+    suite, fmu = argv[1], argv[2]
+    md = read_model_description(fmu)
+    unzipped = extract(fmu)
+    {"guid": guid_cases, "pointers": pointer_cases, "fatal": fatal_cases}[suite](md, unzipped)
+    emit({"case": "done"})
+    return 0
+
+
+if __name__ == "__main__":
+    status = main(sys.argv)
+    sys.stdout.flush()
+    os._exit(status)       # as hostile_driver.py: skip pythonfmu's exit-time destructor
