@@ -163,21 +163,40 @@ static double drive_command(const crane_model *m, int i, const double *u)
 /* Solve A x = b in place for symmetric positive definite A (the mass matrix of the
  * free coordinates) by Cholesky, A = L L^T, using the lower triangle. Returns 1 if A is
  * not positive definite (singular), else 0. */
+CRANE_CLONES
 static int solve_cholesky(int n, double *A, double *b)
 {
     int i, j, k;
     for (j = 0; j < n; j++) {
-        double d = A[j * n + j];
+        const double *aj = A + j * n;
+        double d = aj[j];
         for (k = 0; k < j; k++)
-            d -= A[j * n + k] * A[j * n + k];
+            d -= aj[k] * aj[k];
         if (!(d > 0.0))
             return 1;
         d = sqrt(d);
         A[j * n + j] = d;
-        for (i = j + 1; i < n; i++) {
+        /* four rows at a time: four independent sums, each in the order of the one-row
+         * loop below (same bits), so that they overlap instead of waiting on each other */
+        for (i = j + 1; i + 3 < n; i += 4) {
+            double *a0 = A + i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+            double s0 = a0[j], s1 = a1[j], s2 = a2[j], s3 = a3[j];
+            for (k = 0; k < j; k++) {
+                const double c = aj[k];
+                s0 -= a0[k] * c;
+                s1 -= a1[k] * c;
+                s2 -= a2[k] * c;
+                s3 -= a3[k] * c;
+            }
+            a0[j] = s0 / d;
+            a1[j] = s1 / d;
+            a2[j] = s2 / d;
+            a3[j] = s3 / d;
+        }
+        for (; i < n; i++) {
             double s = A[i * n + j];
             for (k = 0; k < j; k++)
-                s -= A[i * n + k] * A[j * n + k];
+                s -= A[i * n + k] * aj[k];
             A[i * n + j] = s / d;
         }
     }
