@@ -312,21 +312,24 @@ def lifecycle_cases(host):
 
 
 def rigid_rope_landing(host, h=0.01):
-    """Winch paying out a 3 t load 0.6 m above the ground on a rigid rope: the step
-    where the rope would push the landed load is refused, and every step after it."""
+    """Winch paying out a 3 t load 0.6 m above the ground on a rigid rope for 3 s, then
+    hauling in for 3 s: the rope goes slack on the landed load and lifts it again."""
     host.start([("load.mass", 3000.0), ("hoist.mode", 0), ("load.lift_case", 1),
                 ("hoist.rope_length_start", 11.0)])
+    reals = ["rope.force", "boom.tip.z", "energy.dissipated"]
+    flags = ["rope.slack", "load.on_ground", "stability.tipped"]
+    vr_reals, vr_flags = [host.vr[n] for n in reals], [host.vr[n] for n in flags]
     host.set("hoist.speed_cmd", -0.5)
-    t, refused_at = 0.0, None
-    for _ in range(400):
+    t, rows = 0.0, []
+    for k in range(600):
+        if k == 300:
+            host.set("hoist.speed_cmd", 0.5)
         status, _ = host.call("doStep", t, h)
         if status:
-            refused_at = t
             break
         t += h
-    terminated = host.call("getBooleanStatus", 3)[1]      # fmi2Terminated
-    again = host.call("doStep", t, h)[0]
-    emit(host.record("rigid_rope", refused_at=refused_at, terminated=bool(terminated), again=again))
+        rows.append(list(host.call("getReal", vr_reals)[1]) + [float(b) for b in host.call("getBoolean", vr_flags)[1]])
+    emit(host.record("rigid_rope", t=t, names=reals + flags, rows=rows))
 
 
 def project_modules():

@@ -15,6 +15,7 @@ import sys
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from crane_fmi import shim_build
@@ -152,13 +153,17 @@ def test_a_second_extraction_of_one_build_reuses_its_bundled_modules(hostile_fmu
     assert other["worst"] == FMI_OK, other
 
 
-def test_a_rigid_rope_paying_out_onto_a_landed_load_is_refused(hostile_fmus, tmp_path):
+def test_a_rigid_rope_paying_out_onto_a_landed_load_goes_slack(hostile_fmus, tmp_path):
+    # before: the step where the rope would push the landed load was refused (t = 1.72 s)
     (r,) = drive("rigid_rope", hostile_fmus["TruckCrane"], cwd=tmp_path)
-    assert r["refused_at"] is not None and 0.5 < r["refused_at"] < 3.0, r   # lands after ~1.2 s
-    assert r["worst"] == FMI_DISCARD and r["terminated"] and r["again"] == FMI_DISCARD, r
-    first = r["errors"][0]
-    assert "hoist.mode = 0 (rigid rope)" in first and "cannot push: the load is on the ground" in first
-    assert "use hoist.mode 2" in first and len(first.splitlines()) == 1
+    assert r["worst"] == FMI_OK and not r["errors"] and abs(r["t"] - 6.0) < 1e-9, r["errors"]
+    rows = dict(zip(r["names"], zip(*r["rows"])))
+    rope, slack, ground = (np.array(rows[n]) for n in ("rope.force", "rope.slack", "load.on_ground"))
+    assert (rope >= 0.0).all() and (rope[slack == 1] == 0.0).all()
+    assert (slack == 1).sum() > 100 and (ground[slack == 1] == 1).all()   # slack with the load down
+    assert ground[-1] == 0 and rope[-1] > 0.0                          # lifted again
+    assert not any(rows["stability.tipped"]) and max(rows["boom.tip.z"]) < 12.4
+    assert np.all(np.diff(rows["energy.dissipated"]) >= 0.0)
 
 
 # ---- the C shim in front of pythonfmu's library (crane_fmi/shim_src) -------------------

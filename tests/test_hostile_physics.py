@@ -1,4 +1,5 @@
-"""Physics at its limits: end stops of force-mode drives, two-blocking, gravity.
+"""Physics at its limits: end stops of force-mode drives, two-blocking, gravity, the
+rigid rope going slack.
 
 Both integration paths (native C step and Python) must hold the limits and agree.
 """
@@ -74,40 +75,78 @@ def test_gravity_below_its_minimum_is_refused_with_its_range(g):
     assert resolve_parameters({"environment.gravity": 1.0})["environment.gravity"] == 1.0
 
 
-def test_rigid_rope_refuses_to_push_a_landed_load():
-    """hoist.mode 0 paying out until the load lands: the rope's constraint reaction
-    would push (old code: rope force 0 while the boom tip rose 1.475 m and the crane
-    tipped backwards); the step where it would is refused, the state kept."""
-    from truck_crane.simulator import SimulationError
+RIGID = {"load.mass": 3000.0, "hoist.mode": 0, "load.lift_case": 1, "hoist.rope_length_start": 11.0}
+
+
+def energy_residual(rows):
+    """T + V + dissipated - input, from its value at the start (0 for exact bookkeeping)."""
+    e = rows[:, OI["energy.kinetic"]] + rows[:, OI["energy.potential"]]
+    return e + rows[:, OI["energy.dissipated"]] - rows[:, OI["energy.input"]]
+
+
+def static_outputs(params, backend="native"):
+    sim = CraneSimulator(params, backend=backend)
+    sim.initialize()
+    return sim.outputs()
+
+
+def test_a_rigid_rope_goes_slack_on_a_landed_load_and_lifts_it_again():
+    """hoist.mode 0 paying out 0.5 m/s for 2.25 s (the load lands after about 1.2 s), then
+    hauling in: the rope goes slack instead of pushing (old code: rope force 0 while the
+    boom tip was pushed up 1.475 m and the crane tipped backwards; then a refusal), and
+    re-tightens with a plastic impact when the distance reaches the rope length."""
+    hanging = static_outputs(RIGID)
+    unloaded = static_outputs(dict(RIGID, **{"load.mass": 0.0}))
+    rise = unloaded[OI["boom.tip.z"]] - hanging[OI["boom.tip.z"]]
     results = {}
     for backend in BACKENDS:
-        sim = CraneSimulator({"load.mass": 3000.0, "hoist.mode": 0, "load.lift_case": 1,
-                              "hoist.rope_length_start": 11.0}, backend=backend)
-        sim.initialize()
-        # the highest the tip can go: the static crane without the load (boom unloaded)
-        free = CraneSimulator({"load.mass": 0.0, "hoist.mode": 0, "load.lift_case": 1,
-                               "hoist.rope_length_start": 11.0}, backend=backend)
-        free.initialize()
-        tip_z_unloaded = free.outputs()[OI["boom.tip.z"]]
-        sim.set_input("hoist.speed_cmd", -0.5)
-        rows = []
-        with pytest.raises(SimulationError, match=r"hoist.mode = 0 \(rigid rope\) refused at t = .*"
-                           r"a rigid rope cannot push: the load is on the ground; use hoist.mode 2"):
-            for _ in range(400):                 # the load lands after about 1.2 s
-                sim.step(0.01)
-                rows.append(sim.outputs())
-        rows = np.array(rows)
-        assert 0.5 < sim.t < 3.0
-        assert (rows[:, OI["rope.force"]] > 0.0).all()          # it pulled up to the refusal
-        assert rows[:, OI["boom.tip.z"]].max() < tip_z_unloaded + 0.01   # the tip was not pushed up
-        assert not rows[:, OI["stability.tipped"]].any()
-        assert rows[:, 36:40].min() > 0.5 * rows[0, 36:40].min()  # no support unloaded
-        np.testing.assert_array_equal(sim.outputs(), rows[-1])    # state kept at the last step
-        t_kept = sim.t
-        with pytest.raises(SimulationError, match="cannot push"):
-            sim.step(0.01)                                        # and refused again
-        assert sim.t == t_kept
+        _, rows, _ = run(RIGID, {"hoist.speed_cmd": -0.5}, 4.5, backend=backend,
+                         late=(225, "hoist.speed_cmd", 0.5))
+        rope, slack = rows[:, OI["rope.force"]], rows[:, OI["rope.slack"]] == 1.0
+        ground = rows[:, OI["load.on_ground"]] == 1.0
+        assert (rope >= 0.0).all() and (rope[slack] == 0.0).all()
+        assert slack.sum() > 50 and ground[slack].all()          # slack only with the load down
+        # the tip-load distance never exceeds the rope length the winch paid out
+        assert (rows[:, 13] <= rows[:, OI["hoist.rope_unstretched"]] + 1e-12).all()
+        # no push: the tip rises at most twice its static rise from releasing the load
+        assert rows[:, OI["boom.tip.z"]].max() < hanging[OI["boom.tip.z"]] + 2.0 * rise
+        assert not rows[:, OI["stability.tipped"]].any() and rows[:, 36:40].min() > 0.0
+        # re-tightened and lifted again: the impact is booked as dissipated energy
+        first_slack, last_slack = np.flatnonzero(slack)[[0, -1]]
+        assert 1.0 < first_slack * 0.01 < 2.0 and 3.0 < last_slack * 0.01 < 4.0
+        e_d = rows[:, OI["energy.dissipated"]]
+        assert e_d[last_slack + 1] - e_d[last_slack] > 20 * np.median(np.diff(e_d[:100]))
+        assert not ground[-1] and rope[-20:].max() > hanging[OI["rope.force"]]
+        res = energy_residual(rows) - energy_residual(hanging[None, :])[0]
+        assert np.abs(res).max() < 2e-3 * e_d[-1]                # measured 1.06 J of 853 J
         results[backend] = rows
-    assert results["native"].shape == results["python"].shape
     scale = np.abs(results["native"]).max(axis=0) + 1e-300
     assert (np.abs(results["native"] - results["python"]) / scale).max() < 1e-8
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_rigid_rope_paid_out_faster_than_free_fall_lets_the_load_fall_freely(backend):
+    """The winch at 100 m/s2 to 2 m/s: the rope goes slack, the load falls at g (the
+    rope must not push it down), is caught with plastic impacts, and the energy
+    balance closes, converging with the sub-step."""
+    params = dict(RIGID, **{"hoist.rope_length_start": 4.0, "hoist.max_accel": 100.0})
+    g = 9.81
+    residuals = []
+    for max_step in (0.005, 0.001) if backend == "native" else (0.005,):
+        _, rows, _ = run(dict(params, **{"solver.max_step": max_step}), {"hoist.speed_cmd": -2.0}, 1.5,
+                         backend=backend, late=(60, "hoist.speed_cmd", 0.0))
+        rope, slack = rows[:, OI["rope.force"]], rows[:, OI["rope.slack"]] == 1.0
+        assert (rope >= 0.0).all() and slack[:2].all() and not rows[:, OI["load.on_ground"]].any()
+        z = rows[:, OI["load.z"]]
+        acc = (z[2:] - 2 * z[1:-1] + z[:-2]) / 0.01**2
+        in_flight = slack[1:-1] & slack[:-2] & slack[2:]
+        assert in_flight.sum() >= 5
+        np.testing.assert_allclose(acc[in_flight], -g, rtol=1e-3)    # free fall
+        e_d = rows[:, OI["energy.dissipated"]]
+        assert e_d[-1] > 0.5 * 3000.0 * 1.0**2                     # caught: impacts of ~1-2 m/s
+        start = static_outputs(params, backend)
+        res = energy_residual(rows) - energy_residual(start[None, :])[0]
+        residuals.append(np.abs(res).max() / e_d[-1])
+    assert residuals[0] < 5e-3                                        # measured 3.4e-3 (19.3 J of 5660 J)
+    if len(residuals) > 1:
+        assert residuals[1] < residuals[0] / 20                       # measured 4.6e-5 at 1 ms

@@ -148,6 +148,10 @@ class CraneModel:
             kin += [16, 17]                    # on outriggers the carrier is anchored
         self.drives = Drives(np.array(sorted(kin), dtype=int),
                              np.array([i for i in range(N_Q) if i not in kin], dtype=int))
+        # a rigid rope gone slack: q13 leaves the winch's constraint and moves freely
+        slack_kin = [i for i in kin if i != 13]
+        self.drives_slack = Drives(np.array(sorted(slack_kin), dtype=int),
+                                   np.array([i for i in range(N_Q) if i not in slack_kin], dtype=int))
         self.tau = v["drive.time_constant"]
         self.limits = {11: (-math.inf, math.inf), 12: (v["boom.angle_min"], v["boom.angle_max"]),
                        13: (ROPE_MIN, ROPE_MAX), 15: (v["boom.length_min"], v["boom.length_max"]),
@@ -199,8 +203,32 @@ class CraneModel:
             return f, 0.0, 0.0, -f * (qd13 + dd_dt / self.falls)
         return 0.0, 0.0, 0.0, 0.0          # kinematic: the rope force is a constraint reaction
 
-    def evaluate(self, x: np.ndarray, u: np.ndarray, diagnostics: bool = False):
-        """State derivative x' (and, if asked, a dict of output quantities)."""
+    def evaluate(self, x: np.ndarray, u: np.ndarray, diagnostics: bool = False, slack: bool | None = None):
+        """State derivative x' (and, if asked, a dict of output quantities).
+
+        Rigid rope (``hoist.mode`` 0): taut, q13 follows the winch's paid-out length
+        l_w = x[I_LU] and the rope force is the constraint reaction; slack, q13 is free
+        (the load moves under gravity and the ground contact) while the winch pays out
+        on. ``slack`` None: as :meth:`rope_stage` decides at x."""
+        if self.hoist_mode == KINEMATIC:
+            if slack is None:
+                return self.rope_stage(x, u, diagnostics)[0]
+            return self._evaluate(x, u, diagnostics, slack)[0]
+        return self._evaluate(x, u, diagnostics, False)[0]
+
+    def rope_stage(self, x: np.ndarray, u: np.ndarray, diagnostics: bool = False):
+        """Rigid rope: (evaluate's result, slack) with the rope state decided at x: slack
+        while the tip-load distance is short of the rope length or opening on it, or
+        where the taut rope's reaction would push (a rope can only pull)."""
+        if x[I_LU] - x[13] > 0.0 or -x[I_VW] - x[N_Q + 13] > 0.0:
+            return self._evaluate(x, u, diagnostics, True)[0], True
+        out, pull = self._evaluate(x, u, diagnostics, False)
+        if pull >= 0.0:
+            return out, False
+        return self._evaluate(x, u, diagnostics, True)[0], True
+
+    def _evaluate(self, x, u, diagnostics: bool, slack: bool):
+        """(evaluate's result, the rigid rope's pull -reaction[13]; 0 if not taut)."""
         v = self.par
         q, qd = x[:N_Q], x[N_Q:2 * N_Q]
         l_u, v_w = x[I_LU], x[I_VW]
@@ -289,7 +317,8 @@ class CraneModel:
         Q += drive_in
         p_in += float(drive_in @ qd)
         # prescribed accelerations of kinematic drives; winch speed follower
-        kin, free = self.drives.kinematic, self.drives.free
+        drives = self.drives_slack if slack else self.drives
+        kin, free = drives.kinematic, drives.free
         a_kin = np.empty(len(kin))
         at_stop = False
         for j, i in enumerate(kin):
@@ -297,8 +326,9 @@ class CraneModel:
             lo, hi = self.limits[i]
             a_kin[j], stop = F.follower(cmd, q[i], qd[i], lo, hi, self.accel[i], self.tau)
             at_stop |= stop
-        if self.hoist_mode == ELASTIC:
-            # winch speed v_w > 0 hauls in: l_u' = -v_w, limits on l_u
+        if self.hoist_mode != FORCE:
+            # winch speed v_w > 0 hauls in: l_u' = -v_w, limits on l_u (rigid rope: the
+            # paid-out length, which q13 follows while the rope is taut)
             a_w, stop = F.follower(-float(u[5]), l_u, -v_w, ROPE_MIN, ROPE_MAX, v["hoist.max_accel"], self.tau)
             a_w = -a_w
             at_stop |= stop
@@ -319,17 +349,18 @@ class CraneModel:
         xdot[I_VW] = a_w
         xdot[I_ED] = p_diss
         xdot[I_EI] = p_in
-        if not diagnostics:
-            return xdot
         reaction = np.zeros(N_Q)
         reaction[kin] = lam
+        pull = -reaction[13] if self.hoist_mode == KINEMATIC else 0.0
+        if not diagnostics:
+            return xdot, pull
         drive = reaction + drive_in
         if self.hoist_mode == KINEMATIC:
-            f_rope = max(-reaction[13], 0.0)
-        return xdot, dict(
+            f_rope = pull if pull > 0.0 else 0.0   # 0 when slack; taut, the stage never pushes
+        return (xdot, dict(
             M=M, V=V + stored, T=0.5 * float(qd @ M @ qd), support=s_force, rope=f_rope,
             r=r, vel=vel, lc=lc, dlc=dlc, drive=drive, on_ground=bool(on_ground),
-            at_stop=at_stop, Q=Q, h=h)
+            at_stop=at_stop, Q=Q, h=h)), pull
 
     def carried_weight(self, on_ground: bool, f_rope: float) -> float:
         """Weight the supports carry [N]: the crane's own, and the hook load's when it

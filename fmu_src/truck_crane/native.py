@@ -24,6 +24,9 @@ forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
     model_lead()                CraneModel.lead
     model_rope()                CraneModel.rope
     drive_command()             CraneModel._command
+    evaluate_rope()             CraneModel._evaluate (slack: the rigid rope's q13 free)
+    rope_stage()                CraneModel.rope_stage (the rigid rope taut or slack)
+    rigid_rope_after()          CraneSimulator._rigid_rope_after (re-tightening impact)
     crane_evaluate()            CraneModel.evaluate (crane_rhs: without diagnostics;
                                 struct crane_diag: the diagnostics dict), section by
                                 section in the same order: generators and mass matrix,

@@ -74,7 +74,7 @@ OUTPUTS: tuple[Signal, ...] = (
         Signal("luff.drive_torque", "N.m", "Generalized luffing torque at the boom foot supplied by the drive"),
         Signal("hoist.drive_force", "N", "Line pull at the winch drum (rope force / falls)"),
         Signal("telescope.drive_force", "N", "Telescoping drive force: reaction or input"),
-        Signal("hoist.rope_unstretched", "m", "Unstretched rope length l_u paid out below the tip (elastic rope)"),
+        Signal("hoist.rope_unstretched", "m", "Unstretched rope length l_u paid out below the tip (elastic rope; rigid rope: the length the winch paid out, which q13 reaches when taut)"),
         Signal("drive.at_end_stop", "1", "A drive stands at an end stop (luff, telescope or rope limits)", "Boolean"),
         Signal("energy.kinetic", "J", "Kinetic energy T"),
         Signal("energy.potential", "J", "Potential energy V (gravity from z = 0, springs, supports, rope, contact)"),

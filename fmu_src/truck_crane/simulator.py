@@ -8,10 +8,11 @@ over the interval. The state is a small tuple that can be saved and restored exa
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 
-from .model import FORCE, I_ED, I_EI, I_LU, KINEMATIC, N_Q, N_X, ROPE_MIN, CraneModel
+from .model import FORCE, I_ED, I_EI, I_LU, I_VW, KINEMATIC, N_Q, N_X, ROPE_MIN, CraneModel
 from .signals import INPUT_INDEX, INPUTS, OUTPUTS
 from .substep import choose_sub_step, warn_if_tiny
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
@@ -71,6 +72,8 @@ class CraneSimulator:
         # equations, about 20 times faster: most of the FMU's initialization time)
         fast = self._stepper
         self.x, u0 = initial_state(self.model, fast.evaluate if fast else None)
+        if self.model.hoist_mode == KINEMATIC:   # the rigid rope starts taut: l_w = q13
+            self.x[I_LU], self.x[I_VW] = self.x[13], -self.x[N_Q + 13]
         # the paper's zero of q8: the static state of the same crane without the load
         # (lift case 4 starts there)
         unloaded = self.x if int(self.model.par["load.lift_case"]) == 4 else unloaded_static_state(self.model)[0]
@@ -109,25 +112,7 @@ class CraneSimulator:
                 and self.inputs[_TELE_CMD] > 0.0):
             self.inputs[_TELE_CMD] = 0.0
             self._out = None
-        if self.model.hoist_mode != KINEMATIC:
-            self._step(h)
-            return
-        # a rigid rope can only pull: q13 follows the winch, the rope force is the
-        # constraint reaction; where the load is on the ground and that reaction would
-        # push it down (the winch paying out onto a landed load) the step is refused and
-        # the state kept, as for tipping (both paths: the outputs' rope force is the
-        # reaction clipped at 0, so 0 means the constraint would push)
-        kept = (self.t, self.x.copy(), self.tipped, self.at_stop)
         self._step(h)
-        o = self.outputs(copy=False)
-        if o[_ROPE] <= 0.0 and o[_ON_GROUND]:
-            t_new = self.t
-            self.t, x, self.tipped, self.at_stop = kept
-            self.x = x
-            self._out = None
-            self._reuse = None
-            self.stop_event = ""
-            raise SimulationError(self._rope_pushes(t_new))
 
     def _step(self, h: float) -> None:
         if self._stepper is not None:
@@ -139,9 +124,14 @@ class CraneSimulator:
         n = max(1, math.ceil(h / self.sub_step - 1e-9))
         dt = h / n
         x, u, f = self.x, self.inputs.copy(), self.model.evaluate
-        reuse = self._reuse                  # x' the outputs evaluated at this (x, u)
+        rigid = self.model.hoist_mode == KINEMATIC
+        reuse = self._reuse if not rigid else None   # x' the outputs evaluated at this (x, u)
         for s in range(n):
-            if s == 0 and reuse is not None and reuse[0] == x.tobytes() and reuse[1] == u.tobytes():
+            if rigid:
+                # the rope taut or slack for the whole sub-step, as at its start
+                k1, slack = self.model.rope_stage(x, u)
+                f = partial(self.model.evaluate, slack=slack)
+            elif s == 0 and reuse is not None and reuse[0] == x.tobytes() and reuse[1] == u.tobytes():
                 k1 = reuse[2]
             else:
                 k1 = f(x, u)
@@ -149,6 +139,8 @@ class CraneSimulator:
             k3 = f(x + 0.5 * dt * k2, u)
             k4 = f(x + dt * k3, u)
             x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if rigid:
+                self._rigid_rope_after(x, u, slack)
         if not np.all(np.isfinite(x)):
             raise self._non_finite(h)
         lift = -x[:4].min()
@@ -165,6 +157,41 @@ class CraneSimulator:
             tip = self.model.par["stability.tip_lift"]
             self.tipped = any(lift[a] > tip and lift[b] > tip for a, b in SIDES)
             o[_TIPPED] = float(self.tipped)
+
+    def _rigid_rope_after(self, x: np.ndarray, u: np.ndarray, slack: bool) -> None:
+        """Rigid rope after a sub-step (crane_step.c: rigid_rope_after), x in place.
+
+        Taut: the winch's paid-out length and speed are q13's.  Slack, once the tip-load
+        distance reaches the rope length: the rope re-tightens in a plastic impact, an
+        impulse along q13 (the coordinates of the other kinematic drives held) that
+        leaves the load moving with the winch.  Dissipated: the kinetic energy of the
+        velocity change, 0.5 rel^2 / (M_ff^-1)_13,13 (Carnot); the rest of the change of
+        T is work of the winch (a moving constraint) and the drives held, booked as
+        input.  The overshoot within the sub-step is given to the rope length."""
+        if not slack:
+            x[I_LU], x[I_VW] = x[13], -x[N_Q + 13]
+            return
+        if x[I_LU] - x[13] > 0.0:
+            return
+        x[I_LU] = x[13]
+        target = -x[I_VW]
+        rel = x[N_Q + 13] - target            # > 0: the load moves away from the tip
+        if not rel > 0.0:
+            return
+        m = self.model
+        M = m.evaluate(x, u, diagnostics=True, slack=True)[1]["M"]
+        free = m.drives_slack.free
+        j = int(np.flatnonzero(free == 13)[0])
+        e = np.zeros(len(free))
+        e[j] = 1.0
+        y = np.linalg.solve(M[np.ix_(free, free)], e)
+        qd = x[N_Q:2 * N_Q]                   # a view: the impulse changes x
+        t0 = 0.5 * float(qd @ M @ qd)
+        qd[free] -= (rel / y[j]) * y
+        qd[13] = target
+        loss = 0.5 * rel * rel / y[j]
+        x[I_ED] += loss
+        x[I_EI] += 0.5 * float(qd @ M @ qd) - t0 + loss
 
     def _step_native(self, h: float) -> None:
         """step() as one C call (crane_advance): same checks, state and outputs."""
@@ -212,11 +239,6 @@ class CraneSimulator:
             f"the crane tipped over at t = {self.t + h:.3f} s: support S{i} lifted {lift:.3f} m "
             f"(beyond stability.max_lift = {self.model.par['stability.max_lift']} m, where the "
             "model's small-tilt chassis kinematics end); state kept at t = {:.3f} s".format(self.t))
-
-    def _rope_pushes(self, t_new: float) -> str:
-        return (f"hoist.mode = 0 (rigid rope) refused at t = {t_new:.3f} s: a rigid rope cannot push: "
-                "the load is on the ground; use hoist.mode 2, the elastic rope, to set a load down; "
-                f"state kept at t = {self.t:.3f} s")
 
     # ---- outputs -------------------------------------------------------------------
     def outputs(self, copy: bool = True) -> np.ndarray:
@@ -356,7 +378,5 @@ _STOP_NAMES = {12: "luff angle", 13: "hook (two-blocking: the hook block reached
 _TIPPED = [s.name for s in OUTPUTS].index("stability.tipped")
 _AT_STOP = [s.name for s in OUTPUTS].index("drive.at_end_stop")
 _TELE_CMD = INPUT_INDEX["telescope.speed_cmd"]
-_ROPE = [s.name for s in OUTPUTS].index("rope.force")
-_ON_GROUND = [s.name for s in OUTPUTS].index("load.on_ground")
 assert [s.name for s in OUTPUTS][72] == "energy.input"
 assert [s.name for s in OUTPUTS][73] == "boom.dip_vertical_paper"

@@ -224,10 +224,12 @@ static double dot(int n, const double *a, const double *b)
     return s;
 }
 
-/* CraneModel.evaluate: x' and, if d is not NULL, the diagnostics dict. */
+/* CraneModel._evaluate: x' and, if d is not NULL, the diagnostics dict; slack: the
+ * rigid rope's q13 free (CraneModel.drives_slack); *pull: the rigid rope's
+ * -reaction[13] (0 if not taut). */
 CRANE_CLONES
-int crane_evaluate(const crane_model *m, const double *x, const double *u, double *xdot,
-                   crane_diag *d)
+static int evaluate_rope(const crane_model *m, const double *x, const double *u, double *xdot,
+                         crane_diag *d, int slack, double *pull)
 {
     const double *q = x, *qd = x + NQ;
     const double l_u = x[CRANE_I_LU], v_w = x[CRANE_I_VW];
@@ -239,8 +241,26 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
     double p_diss, p_in = 0.0, stored = 0.0, a_w;
     double f_rope, e, pd, pi, s_force[4];
     int i, j, k, on_ground = 0, at_stop = 0, stop;
-    const int nk = m->n_kin, nf = m->n_free;
+    int nk = m->n_kin, nf = m->n_free;
     const int *kin = m->kin, *fre = m->free_;
+    int kin_s[NQ], free_s[NQ];
+
+    if (slack) {                /* q13 moves from the kinematic to the free coordinates */
+        int a = 0, b = 0;
+        for (i = 0; i < NQ; i++) {
+            int is_kin = 0;
+            for (j = 0; j < m->n_kin; j++)
+                is_kin |= m->kin[j] == i;
+            if (is_kin && i != 13)
+                kin_s[a++] = i;
+            else if (!is_kin || i == 13)
+                free_s[b++] = i;
+        }
+        nk = a;
+        nf = b;
+        kin = kin_s;
+        fre = free_s;
+    }
 
     /* generators, mass matrix M = M_chassis + J^T W J, h = J^T W gamma */
     crane_generators(q, qd, m->p, r, J, gam);
@@ -364,7 +384,8 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
                             m->accel[ii], m->tau, &stop);
         at_stop |= stop;
     }
-    if (m->hoist_mode == CRANE_ELASTIC) {
+    if (m->hoist_mode != CRANE_FORCE) {
+        /* rigid rope: the paid-out length, which q13 follows while the rope is taut */
         a_w = -follower(-u[5], l_u, -v_w, m->rope_min, m->rope_max, m->hoist_max_accel, m->tau, &stop);
         at_stop |= stop;
     } else {
@@ -392,10 +413,13 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
     for (i = 0; i < nf; i++)
         qdd[fre[i]] = rhs[i];
     /* generalized forces the kinematic drives supply, and their power */
+    *pull = 0.0;
     for (j = 0; j < nk; j++) {
         const int ii = kin[j];
         lam[j] = dot(NQ, M + ii * NQ, qdd) - f[ii];
         p_in += lam[j] * qd[ii];
+        if (ii == 13 && m->hoist_mode == CRANE_KINEMATIC)
+            *pull = -lam[j];
     }
 
     memcpy(xdot, qd, NQ * sizeof(double));
@@ -418,8 +442,8 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
         memset(d->drive, 0, sizeof d->drive);
         for (j = 0; j < nk; j++)
             d->drive[kin[j]] = lam[j];
-        if (m->hoist_mode == CRANE_KINEMATIC)
-            f_rope = max_py(-d->drive[13], 0.0);
+        if (m->hoist_mode == CRANE_KINEMATIC)   /* 0 when slack; taut, the stage never pushes */
+            f_rope = *pull > 0.0 ? *pull : 0.0;
         for (i = 0; i < NQ; i++)
             d->drive[i] += drive_in[i];
         d->rope = f_rope;
@@ -435,10 +459,100 @@ int crane_evaluate(const crane_model *m, const double *x, const double *u, doubl
     return singular;
 }
 
+/* CraneModel.rope_stage: the rigid rope slack while the tip-load distance is short of
+ * the rope length or opening on it, or where the taut rope's reaction would push;
+ * *slack set, x' (and d) of that state. Returns 1 for a singular mass matrix. */
+static int rope_stage(const crane_model *m, const double *x, const double *u, double *xdot,
+                      crane_diag *d, int *slack)
+{
+    double pull;
+    int r;
+    if (x[CRANE_I_LU] - x[13] > 0.0 || -x[CRANE_I_VW] - x[NQ + 13] > 0.0) {
+        *slack = 1;
+        return evaluate_rope(m, x, u, xdot, d, 1, &pull);
+    }
+    r = evaluate_rope(m, x, u, xdot, d, 0, &pull);
+    if (pull >= 0.0) {
+        *slack = 0;
+        return r;
+    }
+    *slack = 1;
+    return evaluate_rope(m, x, u, xdot, d, 1, &pull);
+}
+
+/* CraneModel.evaluate: x' and, if d is not NULL, the diagnostics dict. */
+int crane_evaluate(const crane_model *m, const double *x, const double *u, double *xdot,
+                   crane_diag *d)
+{
+    double pull;
+    int slack;
+    if (m->hoist_mode == CRANE_KINEMATIC)
+        return rope_stage(m, x, u, xdot, d, &slack);
+    return evaluate_rope(m, x, u, xdot, d, 0, &pull);
+}
+
 /* CraneModel.evaluate(x, u) without diagnostics. */
 int crane_rhs(const crane_model *m, const double *x, const double *u, double *xdot)
 {
     return crane_evaluate(m, x, u, xdot, NULL);
+}
+
+/* CraneSimulator._rigid_rope_after: the rigid rope after a sub-step, x in place. Taut:
+ * the winch's length and speed are q13's. Slack, once the tip-load distance reaches the
+ * rope length: a plastic impact along q13 (the other kinematic drives held) leaves the
+ * load moving with the winch; dissipated: 0.5 rel^2 / (M_ff^-1)_13,13 (Carnot), the
+ * rest of the change of T is work of the winch and the drives held (input). */
+static int rigid_rope_after(const crane_model *m, double *x, int slack)
+{
+    double r[NG * 3], J[NG * NJ], gam[NG * 3], M[NQ * NQ], h[NQ];
+    double A[NQ * NQ], y[NQ], Mqd[NQ], target, rel, t0, t1, scale, loss;
+    double *qd = x + NQ;
+    int free_s[NQ], nf = 0, i, j, jj = -1;
+    if (!slack) {
+        x[CRANE_I_LU] = x[13];
+        x[CRANE_I_VW] = -x[NQ + 13];
+        return 0;
+    }
+    if (x[CRANE_I_LU] - x[13] > 0.0)
+        return 0;
+    x[CRANE_I_LU] = x[13];
+    target = -x[CRANE_I_VW];
+    rel = x[NQ + 13] - target;          /* > 0: the load moves away from the tip */
+    if (!(rel > 0.0))
+        return 0;
+    crane_generators(x, qd, m->p, r, J, gam);
+    crane_mass_matrix(m->W, m->M_chassis, r, J, gam, M, h);
+    for (i = 0; i < NQ; i++) {          /* CraneModel.drives_slack.free, in order */
+        int is_kin = 0;
+        for (j = 0; j < m->n_kin; j++)
+            is_kin |= m->kin[j] == i;
+        if (!is_kin || i == 13) {
+            if (i == 13)
+                jj = nf;
+            free_s[nf++] = i;
+        }
+    }
+    for (i = 0; i < nf; i++) {
+        for (j = 0; j < nf; j++)
+            A[i * nf + j] = M[free_s[i] * NQ + free_s[j]];
+        y[i] = i == jj ? 1.0 : 0.0;
+    }
+    if (solve_cholesky(nf, A, y) != 0)
+        return 1;
+    for (i = 0; i < NQ; i++)
+        Mqd[i] = dot(NQ, M + i * NQ, qd);
+    t0 = 0.5 * dot(NQ, qd, Mqd);
+    scale = rel / y[jj];
+    for (i = 0; i < nf; i++)
+        qd[free_s[i]] -= scale * y[i];
+    qd[13] = target;
+    for (i = 0; i < NQ; i++)
+        Mqd[i] = dot(NQ, M + i * NQ, qd);
+    t1 = 0.5 * dot(NQ, qd, Mqd);
+    loss = 0.5 * rel * rel / y[jj];
+    x[CRANE_I_ED] += loss;
+    x[CRANE_I_EI] += t1 - t0 + loss;
+    return 0;
 }
 
 /* ---- simulator.py --------------------------------------------------------------- */
@@ -459,20 +573,28 @@ int crane_step_from(const crane_model *m, const double *x, const double *u, doub
     double nd = ceil(h / (sub_step > 0.0 ? sub_step : m->max_step) - 1e-9);
     int n = nd > 1.0 ? (int)nd : 1, s, i, bad = 0;
     const double dt = h / n;
+    const int rigid = m->hoist_mode == CRANE_KINEMATIC;
+    int slack = 0;
+    double pull;
     memcpy(xs, x, sizeof xs);
     for (s = 0; s < n; s++) {
-        if (s == 0 && k1_given != NULL)
+        /* rigid rope: taut or slack for the whole sub-step, as at its start (no reuse) */
+        if (rigid)
+            bad |= rope_stage(m, xs, u, k1, NULL, &slack);
+        else if (s == 0 && k1_given != NULL)
             memcpy(k1, k1_given, sizeof k1);
         else
             bad |= crane_rhs(m, xs, u, k1);
         for (i = 0; i < NX; i++) xt[i] = xs[i] + 0.5 * dt * k1[i];
-        bad |= crane_rhs(m, xt, u, k2);
+        bad |= evaluate_rope(m, xt, u, k2, NULL, slack, &pull);
         for (i = 0; i < NX; i++) xt[i] = xs[i] + 0.5 * dt * k2[i];
-        bad |= crane_rhs(m, xt, u, k3);
+        bad |= evaluate_rope(m, xt, u, k3, NULL, slack, &pull);
         for (i = 0; i < NX; i++) xt[i] = xs[i] + dt * k3[i];
-        bad |= crane_rhs(m, xt, u, k4);
+        bad |= evaluate_rope(m, xt, u, k4, NULL, slack, &pull);
         for (i = 0; i < NX; i++)
             xs[i] = xs[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if (rigid)
+            bad |= rigid_rope_after(m, xs, slack);
     }
     memcpy(x_new, xs, sizeof xs);
     return bad ? -1 : n;
