@@ -29,9 +29,11 @@ values come from the parent as files. The start-up column is timed on its own:
 extract, instantiate (the FMU's first imports) and initialize; a further run under
 ``python -X importtime`` breaks the FMU's imports down by package. Each figure is the
 best of ``--repeat`` fresh runs (the Python kernel: one run), as the machine's other
-load only ever slows a run down. Last, one step at 10 ms and at 1 ms is taken apart call
-by call (bench/host_floor.py): fmpy's calls, the slave's Python methods behind them, the
-native step. No assertions: the figures depend on the machine.
+load only ever slows a run down; the runs go in rounds over all FMUs, so that a busy
+spell of the machine does not fall on one FMU's runs only. Last, one step at 10 ms and
+at 1 ms is taken apart call by call (bench/host_floor.py): fmpy's calls, the slave's
+Python methods behind them, the native step. No assertions: the figures depend on the
+machine.
 """
 from __future__ import annotations
 
@@ -202,14 +204,36 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
-def best_run(fmu: Path, duration: float, h: float, what: str, env: dict, repeat: int,
-             extra: list[str]) -> dict:
-    rs = [child(fmu, duration, h, what, env, extra if what == "run" else []) for _ in range(repeat)]
-    for r in rs:
-        if abs(r["t_last"] - duration) > 1e-6 * max(duration, 1.0):
-            raise RuntimeError(f"the run stopped at t = {r['t_last']} s, not {duration} s")
-    return {"wall": min(x["wall"] for x in rs), "stepping": min(x["stepping"] for x in rs),
-            "steps": rs[0]["steps"], "columns": rs[0]["columns"]}
+def interleaved_runs(runs, duration: float, repeat: int, inputs: dict) -> dict:
+    """Best of ``repeat`` fresh runs per (FMU, h) and of the start-ups, taken in rounds over
+    all FMUs (the Python kernel: one round), so that the machine's changing load weighs
+    on every FMU alike. Returns {label: {"startup": {...}, h: run or error}}."""
+    res = {label: {"starts": [], 0.01: [], 0.001: []} for label, *_ in runs}
+    for k in range(max(repeat, 1)):
+        for label, fmu, env, what in runs:
+            if k > 0 and "python" in label:
+                continue
+            res[label]["starts"].append(child(fmu, duration, 0.01, "startup", env))
+            for h in (0.01, 0.001):
+                if isinstance(res[label][h], str):
+                    continue
+                try:
+                    r = child(fmu, duration, h, what, env, inputs[h] if what == "run" else [])
+                    if abs(r["t_last"] - duration) > 1e-6 * max(duration, 1.0):
+                        raise RuntimeError(f"the run stopped at t = {r['t_last']} s, not {duration} s")
+                    res[label][h].append(r)
+                except RuntimeError as exc:
+                    res[label][h] = str(exc)
+    out = {}
+    for label, r in res.items():
+        starts = r["starts"]
+        out[label] = {"startup": {key: min(x[key] for x in starts) for key in starts[0]}}
+        for h in (0.01, 0.001):
+            rs = r[h]
+            out[label][h] = rs if isinstance(rs, str) else {
+                "wall": min(x["wall"] for x in rs), "stepping": min(x["stepping"] for x in rs),
+                "steps": rs[0]["steps"], "columns": rs[0]["columns"]}
+    return out
 
 
 def main(argv=None) -> None:
@@ -244,15 +268,13 @@ def main(argv=None) -> None:
         print(f"{'':24s} {'':6s} {'':7s} {'start-up':>9s} {'':8s} {'':8s} {'[s]':>8s}")
         rtf, step_us, startups = {}, {}, {}
         inputs = {h: scenario_files(Path(tmp), args.duration, h) for h in (0.01, 0.001)}
-        for label, fmu, env, what in runs:
-            repeat = 1 if "python" in label else max(args.repeat, 1)
-            starts = [child(fmu, args.duration, 0.01, "startup", env) for _ in range(repeat)]
-            startups[label] = {k: min(x[k] for x in starts) for k in starts[0]}
+        results = interleaved_runs(runs, args.duration, args.repeat, inputs)
+        for label, *_ in runs:
+            startups[label] = results[label]["startup"]
             for h in (0.01, 0.001):
-                try:
-                    r = best_run(fmu, args.duration, h, what, env, repeat, inputs[h])
-                except RuntimeError as exc:
-                    print(f"{label:24s} {h:6.3f}  failed: {exc}")
+                r = results[label][h]
+                if isinstance(r, str):
+                    print(f"{label:24s} {h:6.3f}  failed: {r}")
                     continue
                 per_step = r["stepping"] / max(r["steps"] - 1, 1)
                 rtf[label, h] = args.duration / r["wall"]
