@@ -3,7 +3,7 @@
 after fmi2Fatal. Run by tests/test_fmu_shim.py in a subprocess (a crash fails the
 test); prints one JSON record per case, like hostile_driver.py.
 
-    python shim_driver.py guid|pointers|fatal FMU
+    python shim_driver.py guid|pointers|fatal|unload FMU
 """
 from __future__ import annotations
 
@@ -166,11 +166,33 @@ def fatal_cases(md, unzipped):
               other=list(other_value)))
 
 
+def unload_cases(md, unzipped, fmu):
+    """fmpy's freeInstance unloads the FMU's binary (the shim): pythonfmu's library
+    beside it must go too, or a host running the FMU from fresh extractions keeps
+    one copy per run (simulate_fmu in a loop). The first copy loaded in a process
+    stays whatever happens (its C++ unique symbols pin it), so: a second extraction."""
+    def mapped(directory):
+        inner = os.path.realpath(os.path.join(directory, "binaries", "linux64", "libpythonfmu-export.so"))
+        with open("/proc/self/maps") as f:
+            return any(inner in line for line in f)
+    records = {}
+    for label, directory in (("first", unzipped), ("second", str(extract(fmu)))):
+        host = Host(md, directory, label)
+        host.start()
+        host.call("doStep", 0.0, 0.01)
+        host.call("terminate")
+        before = mapped(directory)
+        host.slave.freeInstance()
+        records[label] = dict(worst=max(s for _, s in host.statuses), before=before, after=mapped(directory))
+    emit(dict(case="unload", **records))
+
+
 def main(argv):
     suite, fmu = argv[1], argv[2]
     md = read_model_description(fmu)
     unzipped = extract(fmu)
-    {"guid": guid_cases, "pointers": pointer_cases, "fatal": fatal_cases}[suite](md, unzipped)
+    suites = {"guid": guid_cases, "pointers": pointer_cases, "fatal": fatal_cases, "unload": unload_cases}
+    suites[suite](md, unzipped, *([fmu] if suite == "unload" else []))
     emit({"case": "done"})
     return 0
 

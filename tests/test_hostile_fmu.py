@@ -271,6 +271,17 @@ def test_after_fmi2fatal_nothing_reaches_pythonfmu_and_the_host_survives(tmp_pat
     assert r["other"] == [FMI_OK, 1.5], r       # another instance in the process still answers
 
 
+@pytest.mark.parametrize("name", FMUS)
+def test_pythonfmus_library_is_unloaded_with_the_shim(hostile_fmus, name, tmp_path):
+    # kept loaded, each fresh extraction cost a host 292-304 kB (bench/bench_memory.py)
+    if not sys.platform.startswith("linux"):
+        pytest.skip("reads /proc/self/maps")
+    (r,) = shim_drive("unload", hostile_fmus[name], tmp_path)
+    first, second = r["first"], r["second"]
+    assert first["worst"] == second["worst"] == FMI_OK and first["before"] and second["before"], r
+    assert not second["after"], r      # the first copy of a process stays (pinned by pythonfmu's C++)
+
+
 def _site_packages():
     import site
     return os.pathsep.join(p for p in site.getsitepackages() if os.path.isdir(p))

@@ -85,6 +85,17 @@ static BOOL CALLBACK load_inner(PINIT_ONCE once, PVOID param, PVOID *context)
 static INIT_ONCE load_once = INIT_ONCE_STATIC_INIT;
 static void load(void) { InitOnceExecuteOnce(&load_once, load_inner, NULL, NULL); }
 #else
+static void *inner_lib;
+
+/* Unloaded with this library, as pythonfmu's own was when it was the FMU's binary: a
+ * host that extracts and loads the FMU afresh for every run (fmpy's simulate_fmu)
+ * would otherwise keep one more copy of it per run (measured: 295 kB per run). */
+__attribute__((destructor)) static void unload_inner(void)
+{
+    if (inner_lib)
+        dlclose(inner_lib);
+}
+
 static void load_inner(void)
 {
     Dl_info info;
@@ -104,7 +115,7 @@ static void load_inner(void)
      * reports the first missing Python symbol. */
     if (!dlsym(RTLD_DEFAULT, "Py_IsInitialized") && !dlopen(SHIM_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL))
         dlopen(SHIM_LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL);
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    lib = inner_lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         snprintf(load_error, sizeof load_error, "cannot load %s: %s", INNER_NAME, dlerror());
         return;
