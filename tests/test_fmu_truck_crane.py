@@ -449,6 +449,39 @@ def test_start_up_imports_no_scipy(fmu, tmp_path):
     assert "modules: ['truck_crane']" in out.stdout, out.stdout
 
 
+def test_start_up_skips_the_fmu_builder_and_the_toml_parser(fmu, tmp_path):
+    """A fresh host's instantiation imports neither pythonfmu's FMU builder (the slaves
+    import pythonfmu's slave modules without its package __init__), nor tomllib (the
+    bundled JSON cache of the parameter table), nor hashlib; and pythonfmu still works
+    as a package afterwards: its own __init__ runs at the first use of another name."""
+    code = (
+        "import sys, os\n"
+        "from fmpy import read_model_description, extract\n"
+        "from fmpy.fmi2 import FMU2Slave\n"
+        "md = read_model_description(sys.argv[1])\n"
+        "s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName='a',\n"
+        "              modelIdentifier=md.coSimulation.modelIdentifier)\n"
+        "s.instantiate(); s.setupExperiment(startTime=0.0)\n"
+        "s.enterInitializationMode(); s.exitInitializationMode()\n"
+        "s.doStep(0.0, 0.01)\n"
+        "print('loaded:', [m for m in ('pythonfmu.builder', 'tomllib', 'hashlib') if m in sys.modules])\n"
+        "import pythonfmu\n"
+        "from pythonfmu import FmuBuilder\n"
+        "base = sys.modules['pythonfmu.fmi2slave'].Fmi2Slave\n"
+        "print('package:', pythonfmu.__version__, pythonfmu.Fmi2Slave is base, FmuBuilder.__name__)\n"
+        "s.doStep(0.01, 0.01); s.terminate(); s.freeInstance()\n"
+        "print('done')\n"
+        "sys.stdout.flush(); os._exit(0)\n")
+    import subprocess
+    import sys
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True,
+                         cwd=tmp_path, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "loaded: []" in out.stdout, out.stdout
+    assert "package: 0.7.0 True FmuBuilder" in out.stdout and "done" in out.stdout, out.stdout
+
+
 def test_fmu_bundles_the_win64_kernel_beside_the_linux_one(fmu):
     """Both libraries of the current sources in resources/truck_crane/_native/: the
     loader takes the one named for the host's platform (tests/test_native_win64.py)."""
