@@ -9,7 +9,7 @@ import scipy.linalg
 
 from truck_crane.linearize import damped_modes, dominant_mode, natural_modes
 from truck_crane.model import GAP_MID
-from truck_crane.simulator import CraneSimulator
+from truck_crane.simulator import DAMPING_REBUILD, CraneSimulator
 
 from .context import Context, Section, g, md_table
 
@@ -92,6 +92,51 @@ def modal_damping(params: dict) -> list[dict]:
     return rows
 
 
+def _judged(model, x) -> list[dict]:
+    """The modal_damping rows for a simulator's model at state x (its rates zeroed)."""
+    x = np.array(x, dtype=float)
+    x[18:36] = 0.0
+    rows, bearing_seen = [], False
+    for f, z, c, share in damped_modes(model, x):
+        if f >= 100.0 or c in PENDULUM:
+            continue
+        kind = "slewing bearing" if c == 14 and not bearing_seen else "structural"
+        bearing_seen |= kind == "slewing bearing"
+        rng = BEARING_RANGE if kind == "slewing bearing" else STRUCTURAL_RANGE
+        rows.append({"f": f, "zeta": z, "coordinate": c, "kind": kind, "ok": rng[0] <= z <= rng[1]})
+    return rows
+
+
+def slew_drift(degrees=(90.0, 180.0), rpm: float = 2.0) -> list[dict]:
+    """Modal damping after slewing a 3 t load by ``degrees``: with the damping matrix the
+    simulator rebuilt on the way (truck_crane.simulator.DAMPING_REBUILD) and with the
+    start configuration's matrix kept."""
+    w = rpm * 2 * math.pi / 60
+    out = []
+    for deg in degrees:
+        sim = CraneSimulator({"load.mass": 3000.0})
+        sim.initialize()
+        c_start = sim.model.C_modal.copy()
+        t_end = 0.5 + math.radians(deg) / w
+        n = int(round((t_end + 3.0) / 0.01))
+        for k in range(n):
+            sim.set_input("slew.speed_cmd", w if 0.5 <= k * 0.01 < t_end else 0.0)
+            sim.step(0.01)
+        rebuilt = _judged(sim.model, sim.x)
+        sim.model.C_modal[...] = c_start
+        kept = _judged(sim.model, sim.x)
+        out.append({"degrees": float(math.degrees(sim.x[11])), "rebuilt": rebuilt, "kept": kept})
+    return out
+
+
+def _drift_row(label, rows):
+    st = [r["zeta"] for r in rows if r["kind"] == "structural"]
+    b = [r["zeta"] for r in rows if r["kind"] == "slewing bearing"]
+    bad = [f"{g(r['f'], 3)} Hz (q{r['coordinate']}) {100 * r['zeta']:.2f} %" for r in rows if not r["ok"]]
+    return [label, f"{100 * min(st):.2f}-{100 * max(st):.2f} %", f"{100 * b[0]:.2f} %" if b else "-",
+            "; ".join(bad) or "none"]
+
+
 def _damping_markdown(tables) -> str:
     out = []
     for label, rows in tables.items():
@@ -159,6 +204,16 @@ def section_modes(ctx: Context) -> Section:
     spec = [[i + 1, g(f, 4), f"q{c} ({Q_LABEL.get(c, '')})", f"{100 * s:.0f} %"] for i, (f, c, s) in enumerate(rows)]
     damping = {label: modal_damping(p) for label, p in DAMPING_CONFIGS}
     numbers["modal_damping"] = damping
+    drift = slew_drift()
+    numbers["slew_drift"] = drift
+    drows = []
+    for d in drift:
+        drows.append(_drift_row(f"after {d['degrees']:.0f} deg, start matrix kept", d["kept"]))
+        drows.append(_drift_row(f"after {d['degrees']:.0f} deg, matrix rebuilt (the model)", d["rebuilt"]))
+    lim = ", ".join(f"{n} {v}" for n, v in (("slew", f"{math.degrees(DAMPING_REBUILD[0]):g} deg"),
+                                             ("luff", f"{math.degrees(DAMPING_REBUILD[1]):g} deg"),
+                                             ("hook distance q13", f"{DAMPING_REBUILD[2]:g} m"),
+                                             ("boom length", f"{DAMPING_REBUILD[3]:g} m")))
     md = f"""`truck_crane.linearize.natural_modes`: eigenvalues of K q = w^2 M q, with K the
 central-difference Jacobian of the generalized forces and M the mass matrix, about the
 static state (contacts as they are there).
@@ -197,5 +252,16 @@ structural mode lies within 1-10 % of critical and the slewing-bearing mode with
 damps them (air drag is not modelled), so they are listed but not judged.
 
 {_damping_markdown(damping)}
+
+The damping matrix belongs to the configuration it was built in: its modes change as
+the crane slews, luffs, telescopes or pays out rope. The simulator rebuilds it (from
+the state at that moment, rates taken as zero) whenever the configuration has moved
+from the last build by more than {lim}; within those every mode below 100 Hz was
+measured at 1.5-6.5 % and the bearing mode at 2.1-2.9 % with all four moved at once.
+The matrix is part of the saved FMU state (as the state it was built from), so a
+restored state runs on exactly. Slewing 3 t at 2 rpm on outriggers, the ratios at the end
+(rates zeroed):
+
+{md_table(["configuration", "structural modes", "bearing mode", "outside 1-10 % / 2-5 %"], drows)}
 """
     return Section("modes", "Natural frequencies", md, numbers, time.perf_counter() - t0)

@@ -14,9 +14,10 @@ the free coordinates is the modal sum
 
     C = M Phi diag(2 zeta_i omega_i) Phi^T M     (Phi mass-normalized),
 
-constant over the run, symmetric and positive semidefinite: the force -C qd only ever
-dissipates (power qd^T C qd, which the energy balance counts). Rigid-body motion at the
-start (free drives, load sway without strain) is not damped. Contact, rope and cylinder
+symmetric and positive semidefinite: the force -C qd only ever dissipates (power
+qd^T C qd, which the energy balance counts). Rigid-body motion (free drives, load sway
+without strain) is not damped. The simulator rebuilds C from the current configuration
+when the drives have moved far from the last one (truck_crane.simulator.DAMPING_REBUILD). Contact, rope and cylinder
 dampers are separate viscous laws and add to it.
 """
 from __future__ import annotations

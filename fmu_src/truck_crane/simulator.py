@@ -20,6 +20,14 @@ from .modal_damping import modal_damping_matrix
 from .statics import initial_state, unloaded_static_state
 
 SIDES = ((0, 1), (2, 3), (0, 2), (1, 3))     # front, rear, left, right support pairs
+# The modal damping matrix is built from the modes of one configuration; the simulator
+# rebuilds it where slew (q11), luff (q12), hook distance (q13) or boom length (q15) has
+# moved from there by more than these (rad, rad, m, m). Within them every mode below
+# 100 Hz keeps 1.5-6.5 % and the bearing mode 2.1-2.9 % (measured with all four moved at
+# once); with the start matrix after a 90 deg slew a support mode had 12 %, after 180 deg
+# the bearing mode 1.6 % and the slewing-plane boom mode 0.7 %.
+DAMPING_CONFIG = np.array([11, 12, 13, 15])
+DAMPING_REBUILD = np.array([math.radians(30.0), math.radians(5.0), 3.0, 1.0])
 
 
 class SimulationError(RuntimeError):
@@ -49,6 +57,7 @@ class CraneSimulator:
         self.inputs = np.zeros(len(INPUTS))
         self.t = 0.0
         self.x = None
+        self._damping_ref = None    # state whose configuration C_modal was built from
         self.tipped = False
         self._out = None            # outputs at (t, x, inputs), computed on demand
         self._out_finite = True     # native path: crane_outputs' finiteness flag for _out
@@ -81,8 +90,7 @@ class CraneSimulator:
         if fast is not None:
             fast.set_q8_unloaded(self.model.q8_unloaded)
         # structural damping per mode, from the modes of this static state
-        self.model.C_modal[...] = 0.0
-        self.model.C_modal[...] = modal_damping_matrix(self.model, self.x, fast.evaluate if fast else None)[0]
+        self._build_damping(self.x)
         # the RK4 sub-step from every contact state the run can enter (truck_crane.substep)
         self.sub_step, self.sub_step_cause = choose_sub_step(self.model, self.x, fast)
         warn_if_tiny(self.sub_step, self.sub_step_cause, self.model.par)
@@ -105,6 +113,11 @@ class CraneSimulator:
         """Advance by the communication interval h (> 0)."""
         if not (h > 0.0 and math.isfinite(h)):
             raise SimulationError(f"step size {h!r} is not a positive finite number")
+        x = self.x
+        for i, lo, hi in self._damping_box:          # plain floats: on the per-step hot path
+            if not lo <= x[i] <= hi:
+                self._build_damping(x)
+                break
         # anti-two-block: with the hook block at the boom head, telescoping out is cut off
         # (it would stretch the rope until the crane tips); the cut command stays the
         # simulator's input, so the outputs are those of what was integrated
@@ -227,6 +240,23 @@ class CraneSimulator:
             self.inputs = st.u
         return st
 
+    def _build_damping(self, x) -> None:
+        """Structural damping per mode (truck_crane.modal_damping) from the modes at the
+        configuration of x (its rates taken as zero), in place: the native stepper reads
+        the same array. A function of x alone, so a restored state rebuilds it exactly."""
+        x0 = np.array(x, dtype=float)
+        x0[N_Q:2 * N_Q] = 0.0
+        fast = self._stepper
+        self.model.C_modal[...] = 0.0
+        self.model.C_modal[...] = modal_damping_matrix(self.model, x0, fast.evaluate if fast else None)[0]
+        self._damping_ref = x0
+        self._damping_box = tuple((int(i), float(x0[i] - d), float(x0[i] + d))
+                                  for i, d in zip(DAMPING_CONFIG, DAMPING_REBUILD))
+        self._out = None
+        self._reuse = None                   # x' cached with the old matrix, both paths
+        if fast is not None:
+            fast.info.reuse_valid = 0
+
     # ---- failed steps (both paths) -----------------------------------------------
     def _bad_input(self, i: int) -> SimulationError:
         return SimulationError(f"input {INPUTS[i].name} = {self.inputs[i]!r} is not finite")
@@ -333,22 +363,28 @@ class CraneSimulator:
     # ---- state ---------------------------------------------------------------------
     def get_state(self):
         """Everything that determines the future: time, state vector, latches, inputs."""
-        return (self.t, self.x.copy(), self.tipped, self.inputs.copy(), self.sub_step)
+        return (self.t, self.x.copy(), self.tipped, self.inputs.copy(), self.sub_step,
+                self._damping_ref.copy())
 
     def set_state(self, state) -> None:
-        t, x, tipped, u, self.sub_step = state
+        t, x, tipped, u, self.sub_step, ref = state
         self.t, self.x, self.tipped = float(t), np.array(x, dtype=float), bool(tipped)
         self.inputs = np.array(u, dtype=float)
         self._out = None
+        if self._damping_ref is None or not np.array_equal(ref, self._damping_ref):
+            self._build_damping(ref)
 
     def state_vector(self) -> np.ndarray:
-        """The state as float64 numbers: t, tipped, sub-step, x, inputs."""
-        return np.concatenate(([self.t, float(self.tipped), self.sub_step], self.x, self.inputs))
+        """The state as float64 numbers: t, tipped, sub-step, x, inputs, and the state
+        whose configuration the modal damping was built from."""
+        return np.concatenate(([self.t, float(self.tipped), self.sub_step], self.x, self.inputs,
+                               self._damping_ref))
 
     def set_state_vector(self, v) -> None:
         """Restore :meth:`state_vector`; ``ValueError`` naming what does not fit."""
         v = np.asarray(v, dtype=float)
-        n = 3 + N_X + len(self.inputs)
+        n_u = len(self.inputs)
+        n = 3 + 2 * N_X + n_u
         if v.shape != (n,):
             raise ValueError(f"crane state has {v.size} numbers, expected {n}")
         if not np.isfinite(v).all():
@@ -361,7 +397,10 @@ class CraneSimulator:
             raise ValueError(f"crane state: sub-step {float(v[2])!r} s, these parameters give {own!r} s")
         if not 0.0 < v[2] <= self.model.par["solver.max_step"]:
             raise ValueError(f"crane state: sub-step {float(v[2])!r} s outside (0, solver.max_step]")
-        self.set_state((v[0], v[3:3 + N_X], bool(v[1]), v[3 + N_X:], float(v[2])))
+        ref = v[3 + N_X + n_u:]
+        if np.any(ref[N_Q:2 * N_Q] != 0.0):
+            raise ValueError("crane state: the damping reference state has non-zero rates")
+        self.set_state((v[0], v[3:3 + N_X], bool(v[1]), v[3 + N_X:3 + N_X + n_u], float(v[2]), ref))
 
     def serialize(self) -> bytes:
         """:meth:`state_vector` as little-endian float64 bytes (parsed back, never unpickled)."""
