@@ -35,7 +35,8 @@ VARIANTS = (("shipped parameters", {}),
                                        "boom.damping_ratio": 0.0}))
 RELATIVE = {"bearing.stiffness", "boom.EI_vertical", "chassis.front_beam_EI", "chassis.rear_beam_EI",
             "chassis.long_beam_EI", "ground.stiffness"}
-PAPER_TILT_UNLOADED = 0.01837      # deg: paper case II q14 minimum = its start, the tilt without the load
+# deg: paper case II q14 minimum = where its case II starts, the tilt without the load
+PAPER_TILT_UNLOADED = PAPER_TABLE1["q[14]"]["II"]["min"]
 
 
 def _variant(base: dict, over: dict) -> dict:
@@ -202,10 +203,10 @@ Readings of the paper's equations checked for a structural difference:
 - Boom: clamped to the stand, elastic line y = q8 z^2 / L in both planes (paper eq. 3),
   q8 the chord angle from the unloaded axis, q12 an assumed function (no luffing
   cylinder compliance): as in the model.
-- Counterweight balance. The paper's case II q14 minimum, 0.01837 deg, is where its
+- Counterweight balance. The paper's case II q14 minimum, {PAPER_TILT_UNLOADED:g} deg, is where its
   case II starts: the tilt of the crane without the load, a static number. The model's
   unloaded tilt is {g(math.degrees(modes['unloaded'][14]), 3)} deg. Setting the counterweight's
-  lever so that the unloaded crane tilts 0.01837 deg (`counterweight.x`
+  lever so that the unloaded crane tilts {PAPER_TILT_UNLOADED:g} deg (`counterweight.x`
   {g(bal['counterweight.x'], 4)} m instead of the estimated -2.2 m) and recalibrating on case I
   (EI_v {g(bal['EI_v'], 3)} N m2, c14 {g(bal['c14'], 3)} N m/rad, hoist {g(bal['hoist_speed'], 3)} m/s) predicts:
 

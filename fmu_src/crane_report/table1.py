@@ -291,7 +291,8 @@ The model's case II minimum of q14
 ({g(model['II']['q[14]']['min'], 3)} deg) and its starting value, the unloaded tilt
 ({g(float(np.degrees(runs['II']['q[14]'][0])), 3)} deg), differ from the paper's
 0.01837 deg: the unloaded crane's balance (boom against counterweight) is estimated,
-not calibrated, and case II's own numbers are not used for fitting.
+not calibrated, and case II's own numbers are not used for fitting (section 2 runs the
+variant balanced to the paper's unloaded tilt).
 
 Slack/tight ratios (case II over case I), as the paper states them:
 
