@@ -107,8 +107,9 @@ def section_impact_modes(ctx: Context) -> Section:
     runs = paper_runs(ctx)
     run2 = runs["II"]
     k8 = int(run2["boom.dip_vertical_paper"].argmax())
-    k14 = int(run2["q[14]"].argmax())
+    k14, k14min = int(run2["q[14]"].argmax()), int(run2["q[14]"].argmin())
     parts8, parts14 = modal_parts(modes, run2, 8, k8), modal_parts(modes, run2, 14, k14)
+    parts14min = modal_parts(modes, run2, 14, k14min)
     quiet = ctx.run("paper_case2_no_hoist", paper_case(2, 0.0))
     lin = _peak_factors(modes)
     sim8 = float(quiet["boom.dip_vertical_paper"].max() / modes["static"][i8])
@@ -118,15 +119,15 @@ def section_impact_modes(ctx: Context) -> Section:
     rows, table = [], []
     for i, w in enumerate(modes["omega"]):
         s8, s14 = modes["share"][i8, i], modes["share"][i14, i]
-        if max(abs(s8), abs(s14), abs(parts8[i]), abs(parts14[i])) < 0.005:
+        if max(abs(s8), abs(s14), abs(parts8[i]), abs(parts14[i]), abs(parts14min[i])) < 0.005:
             continue
         z = modes["zeta"][i]
         pf = 1 + math.exp(-z * math.pi / math.sqrt(1 - z * z))
         entry = {"hz": w / (2 * math.pi), "zeta": z, "share_q8": s8, "share_q14": s14, "peak_factor": pf,
-                 "q8_at_q8_peak": parts8[i], "q14_at_q14_peak": parts14[i]}
+                 "q8_at_q8_peak": parts8[i], "q14_at_q14_peak": parts14[i], "q14_at_q14_min": parts14min[i]}
         table.append(entry)
         rows.append([g(entry["hz"], 3), f"{100 * z:.2f} %", f"{s8:+.3f}", f"{s14:+.3f}", f"{pf:.3f}",
-                     f"{parts8[i]:+.3f}", f"{parts14[i]:+.3f}"])
+                     f"{parts8[i]:+.3f}", f"{parts14[i]:+.3f}", f"{parts14min[i]:+.3f}"])
     # the paper's own factors: case II peak over the static deflection (case I mean
     # from the unloaded zero: q8 from 0, q14 from its case II start)
     p8, p14 = PAPER_TABLE1["q[8]"], PAPER_TABLE1["q[14]"]
@@ -139,6 +140,10 @@ def section_impact_modes(ctx: Context) -> Section:
         f = _peak_factors(impact_load_modes(_variant(base, over)))
         variants[label] = f
         vrows.append([label, f"{f['share8']:.3f}", f"{f['q8']:.3f}", f"{f['q14']:.3f}"])
+    slow = int(np.argmax(modes["share"][i8]))
+    zs = modes["zeta"][slow]
+    slow_pf = 1 + math.exp(-zs * math.pi / math.sqrt(1 - zs * zs))
+    rest8 = float(parts8.sum() - parts8[slow])
     lo8 = min(f["q8"] for f in variants.values())
     hi8 = max(f["q8"] for k, f in variants.items() if k != "no structural damping")
     lead = _lead_line_share(base)
@@ -157,11 +162,12 @@ is the loaded-minus-unloaded static deflection: q8 {g(modes['static'][i8], 4)} r
 {g(paper_static14, 4)} deg, the mean of its case I from its unloaded zero). That deflection
 splits over the modes (K phi = omega^2 M phi, "share" = the mode's part of it); each part
 answers the step as a damped oscillator that peaks at the "peak factor" after half a
-period. The last two columns take the model's own case II run (hoist velocity step
-included) apart at its q8 peak (t = {run2['time'][k8]:.2f} s) and its q14 peak
-(t = {run2['time'][k14]:.2f} s), in fractions of each static deflection:
+period. The last three columns take the model's own case II run (hoist velocity step
+included) apart at its q8 peak (t = {run2['time'][k8]:.2f} s), its q14 peak
+(t = {run2['time'][k14]:.2f} s) and its q14 minimum (t = {run2['time'][k14min]:.2f} s), in
+fractions of each static deflection:
 
-{md_table(["mode [Hz]", "damping", "share of q8", "share of q14", "peak factor", "q8 at its case II peak", "q14 at its case II peak"], rows)}
+{md_table(["mode [Hz]", "damping", "share of q8", "share of q14", "peak factor", "q8 at its case II peak", "q14 at its case II peak", "q14 at its case II minimum"], rows)}
 
 Peak over static deflection (case II):
 
@@ -175,9 +181,12 @@ The linear modal sum and the simulation agree (last two rows), so the table expl
 the run. The structural reason for the q8 miss: only {100 * lin['share8']:.0f} % of the static q8 lies in the
 {g(table[[e['share_q8'] for e in table].index(max(e['share_q8'] for e in table))]['hz'], 3)} Hz mode
 (the load on the boom and the tilting bearing in series), while q14 has
-{100 * lin['share14']:.0f} % there; the rest of q8 sits in the boom mode and the
-load-sway mode, whose oscillations at the time of the slow mode's peak do not add up to their
-own static parts. The hoist step adds little at the slow mode's peak: its impulse
+{100 * lin['share14']:.0f} % there. That mode alone can give q8 at most
+{lin['share8'] * slow_pf:.2f} times its static value ({100 * lin['share8']:.0f} % times the mode's peak factor
+{slow_pf:.3f}); the other {100 * (1 - lin['share8']):.0f} % of q8 lies in the boom modes and the
+load sway, which would have to double at the same instant: at the run's q8 peak they
+give {rest8:.2f} of the static q8 instead of {2 * (1 - lin['share8']):.2f} (the 0.2 Hz sway has hardly started, the
+boom modes are off their peaks). The hoist step adds little to the slow mode at its peak: its impulse
 excites each mode as sin(omega t), which passes zero at the half period where the step
 response peaks. The paper's q8 doubles ({paper_f8:.2f}) and its q14 does not
 ({paper_f14:.2f}): its numbers imply the split the other way round. Which masses
@@ -212,8 +221,9 @@ Readings of the paper's equations checked for a structural difference:
 
 {md_table(["target", "paper", "model", "error", "tolerance", "met"], brows)}
 
-  It leaves q8 where it was and takes the q14 amplitude ratio outside its 25 %, because
-  the hoist step then swings q14 below its start. The defaults keep the estimated
+  It leaves q8 where it was and takes the q14 amplitude ratio outside its 25 %: the
+  hoist step swings q14 below its start within the first 0.1 s (the boom mode, last
+  column of the first table), while the paper's case II q14 never goes below its start. The defaults keep the estimated
   counterweight: the paper gives no counterweight data, and the one static number that
   would fix it comes from case II's column.
 """
