@@ -164,7 +164,7 @@ def test_hydraulics_set_is_the_crane_static_force_and_pivot_geometry(packages):
 ENGINES = ("fmpy", "ecos", "libcosim")
 REALS = ["Crane.q[12]"] + [f"Crane.S{i}.force" for i in range(4)]
 CASES = [("luff_hydraulics", "hold", ["Crane.q[12]", "Hydraulics.cylinder.force"]),
-         ("luff_hydraulics", None, ["Crane.q[12]", "Controller.luff.angle_reference"]),
+         ("luff_hydraulics", None, ["Crane.q[12]", "Controller.luff.angle_reference", "Hydraulics.valve.command"]),
          ("load_limiter", None, REALS + ["Controller.limiter.active"] + SUPPORTS[4:]),
          ("load_limiter", "limiter_off", REALS + ["Controller.limiter.active"] + SUPPORTS[4:]),
          ("tyres", None, REALS + ["Controller.limiter.active"] + SUPPORTS[4:])]
@@ -214,6 +214,17 @@ def test_luff_follows_the_profile(results):
     error = r["Controller.luff.angle_reference"] - r["Crane.q[12]"]
     assert np.abs(error).max() < TRACKING_ERROR
     assert r["Crane.q[12]"][-1] - r["Crane.q[12]"][0] == pytest.approx(np.radians(5.0), abs=TRACKING_ERROR)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_first_valve_command_sees_the_initialized_luff_angle(results, engine):
+    # the PI output at t = 0 is Kp (reference - angle) = 0: the crane starts on its
+    # reference. Before, the controller's start-time update saw the crane's q[12] of
+    # initialization mode (0 rad) and the hydraulics got a full valve opening (1.0) for
+    # the first step in every engine
+    r = results["luff_hydraulics", None, engine]
+    assert r["Crane.q[12]"][0] == pytest.approx(r["Controller.luff.angle_reference"][0], abs=1e-12)
+    assert abs(r["Hydraulics.valve.command"][0]) < 1e-9
 
 
 def _min_support_fraction(r):
@@ -285,12 +296,13 @@ def test_a_refusing_fmu_fails_the_run_in_every_engine_with_its_own_message(packa
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_crane_tipping_mid_run_fails_every_engine_and_keeps_the_rows(packages, tmp_path, engine):
     # at a 10 ms communication step the valve-cylinder loop is unstable (docs/ssp.md): the crane
-    # tips over within the first second, logs it and refuses the step from then on
+    # tips over (t = 1.48 s; 0.46 s while the first valve command was a full opening), logs
+    # it and refuses the step from then on
     output = tmp_path / f"{engine}.csv"
     line = _one_error_line(_run_cli(packages["luff_hydraulics"], engine, output, "--step", "0.01"))
     assert "tipped over" in line, line
     refused_from = float(re.search(r"t=([0-9.]+) s", line).group(1))   # the step the FMU refused
-    assert 0.0 < refused_from < 1.0, line
+    assert 0.0 < refused_from < 3.0, line
     rows = output.read_text().splitlines()[1:]
     assert float(rows[-1].split(",")[0]) == pytest.approx(refused_from)
     assert len(rows) == round(refused_from / 0.01) + 1   # every row up to the refused step, kept

@@ -38,6 +38,12 @@ _FOREIGN = (_GUARD.check(("crane_fmi.slave_base", "truck_crane.simulator")) if _
             else f"crane_fmi/bundle_guard.py is not bundled in this FMU ({_HERE})")
 
 
+#: outputs q[11], q[12], q[13], q[15] and the start parameters of those drive coordinates
+_START_OUTPUTS = [TABLE.value_reference(f"q[{i}]") for i in (11, 12, 13, 15)]
+_START_PARAMETERS = [TABLE.value_reference(n) for n in ("slew.angle_start", "luff.angle_start",
+                                                        "hoist.rope_length_start", "boom.length_start")]
+
+
 class TruckCrane(TableSlave, Fmi2Slave):
     """18-coordinate truck-crane dynamics (Mijailovic), AD-16 parameters, drives, rope, supports."""
 
@@ -51,7 +57,25 @@ class TruckCrane(TableSlave, Fmi2Slave):
     simulator = None
 
     # ------------------------------------------------------------ life cycle
+    def enter_initialization_mode(self):
+        super().enter_initialization_mode()
+        if not (self.failed or self._initialized or self._terminated):
+            # in initialization mode the drive coordinates' outputs are their start
+            # parameters (a master iterating there passes them on, e.g. the luff angle
+            # to a controller); the other outputs need the statics of exitInitialization.
+            # An instance attribute: after initialization get_real is the class's again
+            self.get_real = self._get_real_initializing
+
+    def _get_real_initializing(self, vrs):
+        try:
+            v = self.values
+            v[_START_OUTPUTS] = v[_START_PARAMETERS]
+        except BaseException as exc:  # never let anything reach the C wrapper
+            self.report_error(f"start outputs failed: {self._why(exc)}")
+        return TableSlave.get_real(self, vrs)
+
     def exit_initialization_mode(self):
+        self.__dict__.pop("get_real", None)
         # The physics package validates first, so the host log carries its message
         # (parameter name, value and allowed range, including the ranges that
         # depend on other parameters); the mixin's own range check then passes.
