@@ -3,7 +3,11 @@
 Each suite of tests/hostile_driver.py runs many cases in one child process, so that
 a crash of the host (segfault, abort, fmi2Fatal) fails the test and names the case.
 What must hold everywhere: no fmi2Fatal, no crash; every refusal is fmi2Discard on
-the next doStep with an error message in the host's log that names the cause.
+the next doStep with an error message in the host's log that names the cause. The
+second half tests the C shim in front of pythonfmu's library (crane_fmi/shim_src), which
+answers what never reaches Python: a wrong GUID, NULL pointers and String calls
+(fmi2Error at once, the instance steps on), calls after fmi2Fatal; and hosts without
+Python (a C program, the Ecos CLI, the win64 shim under wine).
 """
 import importlib.util
 import json
@@ -180,6 +184,29 @@ def test_the_shim_declares_the_whole_fmi2_co_simulation_api():
     assert len(FMI2_FUNCTIONS) == len(set(FMI2_FUNCTIONS)) == 34
     assert {"fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2GetDirectionalDerivative",
             "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate", "fmi2GetStringStatus"} <= set(FMI2_FUNCTIONS)
+
+
+@pytest.mark.parametrize("platform", ["linux64", "win64"])
+def test_the_shim_compiles_without_warnings(platform, tmp_path):
+    cc = shim_build.compiler(platform)
+    if cc is None:
+        pytest.skip(f"no compiler for {platform}")
+    (tmp_path / "shim_config.h").write_text('#define SHIM_LIBPYTHON "x"\n#define SHIM_LIBPYTHON_SONAME "y"\n')
+    res = subprocess.run([cc, *shim_build.CFLAGS, *shim_build._PLATFORM_FLAGS[platform], "-Werror", "-c",
+                          "-I", str(tmp_path), "-I", str(shim_build.SHIM_SRC), str(shim_build.SHIM_SRC / "fmi2_shim.c"),
+                          "-o", str(tmp_path / "shim.o")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.parametrize("found", [None, "false"])
+def test_without_a_working_compiler_the_build_warns_and_keeps_pythonfmus_library(found, monkeypatch):
+    md = b'<fmiModelDescription guid="g-1"><CoSimulation modelIdentifier="M"/></fmiModelDescription>'
+    entries = {"modelDescription.xml": md, "binaries/linux64/M.so": b"pythonfmu", "binaries/win64/M.dll": b"dll"}
+    monkeypatch.setattr(shim_build, "compiler", lambda platform: shutil.which(found) if found else None)
+    warnings = []
+    assert shim_build.install_shim(entries, warn=warnings.append) == []
+    assert entries["binaries/linux64/M.so"] == b"pythonfmu" and len(entries) == 3
+    assert len(warnings) == 2 and all("binary is pythonfmu's own" in w for w in warnings), warnings
 
 
 @pytest.mark.parametrize("name", FMUS)

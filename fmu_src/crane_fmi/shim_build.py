@@ -37,7 +37,7 @@ SHIM_SRC = Path(__file__).resolve().parent / "shim_src"
 #: platform folder -> (library suffix, the name pythonfmu's library gets beside the shim;
 #: the C source loads it by that name: INNER_NAME)
 INNER = {"linux64": (".so", "libpythonfmu-export.so"), "win64": (".dll", "pythonfmu-export.dll")}
-CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror")
+CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra")    # the suite also compiles it with -Werror
 _PLATFORM_FLAGS = {"linux64": ("-fPIC", "-fvisibility=hidden", "-pthread"),
                    "win64": ("-static-libgcc",)}       # no libgcc DLL to ship beside it
 _LIBS = {"linux64": ("-ldl",), "win64": ()}
@@ -168,14 +168,19 @@ def install_shim(entries: Dict[str, bytes], warn: Callable[[str], None] = lambda
         if name not in entries:
             continue
         cc = compiler(platform)
+        unshimmed = (f"its {platform} binary is pythonfmu's own, without the GUID check and the other "
+                     "guards (on Linux, hosts without Python then need LD_PRELOAD of libpython)")
         if cc is None:
             warn(f"warning: no compiler for the {platform} shim of {identifier} (linux64: gcc on x86-64 Linux; "
-                 f"win64: x86_64-w64-mingw32-gcc): its {platform} binary is pythonfmu's own, without the "
-                 "GUID check and the other guards, and on Linux hosts without Python need LD_PRELOAD of libpython")
+                 f"win64: x86_64-w64-mingw32-gcc): {unshimmed}")
             continue
         with tempfile.TemporaryDirectory(prefix="crane_shim_") as tmp:
             target = Path(tmp) / f"{identifier}{suffix}"
-            compile_shim(platform, guid, target, cc)
+            try:
+                compile_shim(platform, guid, target, cc)
+            except OSError as exc:          # as for the native kernel: a warning, not a failed build
+                warn(f"warning: {exc}\n{unshimmed}")
+                continue
             inner_name = f"binaries/{platform}/{inner}"
             if inner_name not in entries:      # not shimmed before: move pythonfmu's library aside
                 entries[inner_name] = entries[name]
