@@ -23,7 +23,9 @@ input table of all 14 inputs, fmpy's default recording of every output, for 10 m
   so), on its own default inputs with all its outputs recorded.
 
 RTF = simulated time / wall time (> 1 is faster than real time), with and without the
-start-up (extract, instantiate, initialize: static equilibrium included). Every run is
+start-up (extract, instantiate, initialize: static equilibrium included); the last two
+columns give the whole call's RTF and the cost of a step in the process's CPU time,
+which other work on a shared machine inflates less than wall time. Every run is
 a fresh process that imported only fmpy (and so numpy): the input table and start
 values come from the parent as files. The start-up column is timed on its own:
 extract, instantiate (the FMU's first imports) and initialize; a further run under
@@ -85,14 +87,15 @@ else:
     def count(t, recorder):
         steps[0] += 1
         if steps[0] == 1:
-            first[0] = time.perf_counter()
+            first[0], first_cpu[0] = time.perf_counter(), time.process_time()
         return True
-    first = [None]
-    t0 = time.perf_counter()
+    first, first_cpu = [None], [None]
+    t0, c0 = time.perf_counter(), time.process_time()
     res = simulate_fmu(fmu, stop_time=t_end, step_size=h, output_interval=h, input=signal,
                        start_values=start or {}, step_finished=count)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     print(json.dumps({"wall": t1 - t0, "stepping": t1 - first[0], "steps": steps[0],
+                      "cpu": c1 - c0, "cpu_stepping": c1 - first_cpu[0],
                       "columns": len(res.dtype.names) - 1, "rows": len(res),
                       "t_last": float(res["time"][-1])}))
 sys.stdout.flush()
@@ -231,7 +234,7 @@ def interleaved_runs(runs, duration: float, repeat: int, inputs: dict) -> dict:
         for h in (0.01, 0.001):
             rs = r[h]
             out[label][h] = rs if isinstance(rs, str) else {
-                "wall": min(x["wall"] for x in rs), "stepping": min(x["stepping"] for x in rs),
+                **{key: min(x[key] for x in rs) for key in ("wall", "stepping", "cpu", "cpu_stepping")},
                 "steps": rs[0]["steps"], "columns": rs[0]["columns"]}
     return out
 
@@ -264,9 +267,10 @@ def main(argv=None) -> None:
         if peer is not None:
             runs.append(("MobileCrane (DNV peer)", peer, {}, "peer"))
         print(f"{'FMU':24s} {'h [s]':>6s} {'RTF':>7s} {'RTF excl.':>9s} {'us/step':>8s} "
-              f"{'wall [s]':>8s} {'start-up':>8s} {'outputs':>7s}")
-        print(f"{'':24s} {'':6s} {'':7s} {'start-up':>9s} {'':8s} {'':8s} {'[s]':>8s}")
-        rtf, step_us, startups = {}, {}, {}
+              f"{'wall [s]':>8s} {'start-up':>8s} {'outputs':>7s} {'RTF':>7s} {'us/step':>8s}")
+        print(f"{'':24s} {'':6s} {'':7s} {'start-up':>9s} {'':8s} {'':8s} {'[s]':>8s} {'':7s} "
+              f"{'CPU time':>16s}")
+        rtf, step_us, cpu_us, startups = {}, {}, {}, {}
         inputs = {h: scenario_files(Path(tmp), args.duration, h) for h in (0.01, 0.001)}
         results = interleaved_runs(runs, args.duration, args.repeat, inputs)
         for label, *_ in runs:
@@ -279,14 +283,19 @@ def main(argv=None) -> None:
                 per_step = r["stepping"] / max(r["steps"] - 1, 1)
                 rtf[label, h] = args.duration / r["wall"]
                 step_us[label, h] = per_step * 1e6
+                cpu_step = r["cpu_stepping"] / max(r["steps"] - 1, 1)
+                cpu_us[label, h] = cpu_step * 1e6
                 print(f"{label:24s} {h:6.3f} {rtf[label, h]:7.1f} "
                       f"{h / per_step:9.1f} {per_step * 1e6:8.1f} {r['wall']:8.2f} "
-                      f"{startups[label]['startup']:8.3f} {r['columns']:7d}")
+                      f"{startups[label]['startup']:8.3f} {r['columns']:7d} "
+                      f"{args.duration / r['cpu']:7.1f} {cpu_step * 1e6:8.1f}")
         for h in (0.01, 0.001):
             ours, floor = step_us.get(("TruckCrane native", h)), step_us.get(("NullCrane (no physics)", h))
             line = f"# h = {h:g} s:"
             if ours and floor:
                 line += f" stepping {ours:.1f} us/step = {ours / floor:.2f}x the NullCrane floor's {floor:.1f}"
+                cpu_ours, cpu_floor = cpu_us[("TruckCrane native", h)], cpu_us[("NullCrane (no physics)", h)]
+                line += f" (CPU time: {cpu_ours:.1f} = {cpu_ours / cpu_floor:.2f}x {cpu_floor:.1f})"
             ours, peer_rtf = rtf.get(("TruckCrane native", h)), rtf.get(("MobileCrane (DNV peer)", h))
             if ours and peer_rtf:
                 line += f"; whole-call RTF {ours:.1f} = {ours / peer_rtf:.1f}x the DNV peer's {peer_rtf:.1f}"

@@ -18,7 +18,9 @@ communication steps, each step including the simulator's output vector:
   * python+native:  CraneSimulator(backend="native") with the RK4 loop in Python,
   * native step:    CraneSimulator as shipped: the RK4 loop in one C call per step
                     (NativeStepper.step), the outputs' diagnostics in C.
-No assertions: figures depend on the machine.
+The header names the clone of the multiversioned right-hand side the CPU gets (AVX2 or
+the x86-64 baseline; both compute the same bits). No assertions: figures depend on the
+machine.
 """
 from __future__ import annotations
 
@@ -50,6 +52,19 @@ def python_stepping(parameters):
     return sim
 
 
+def rhs_clone() -> str:
+    """Which clone of the multiversioned right-hand side (native_src/crane_step.h,
+    CRANE_CLONES) the loader picks here: GCC's resolver takes AVX2 where the CPU has it."""
+    if platform.system() != "Linux" or platform.machine() != "x86_64":
+        return "baseline (no multiversioning on this platform)"
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = next((ln.split(":", 1)[1].split() for ln in f if ln.startswith("flags")), [])
+    except OSError:
+        return "unknown"
+    return "avx2 (the CPU has AVX2)" if "avx2" in flags else "baseline x86-64 (no AVX2)"
+
+
 def scenario(case: int) -> dict:
     return {"load.lift_case": case, "load.mass": 3000.0, "slew.angle_start": 0.0}
 
@@ -75,6 +90,7 @@ def main(argv=None) -> None:
 
     print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}, "
           f"library {library_path().name if library_path() else 'none'}")
+    print(f"# right-hand side clone: {rhs_clone()}")
     sims = {b: CraneSimulator(scenario(args.case), backend=b) for b in ("python", "native")}
     x, u = initial_state(sims["python"].model)
     u[5] = 0.25
