@@ -338,12 +338,38 @@ def test_a_host_without_python_runs_the_fmu_without_ld_preload(hostile_fmus, tmp
                           capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     t, value = (float(x.split("=")[1]) for x in proc.stdout.split())
-    # the same run in a Python host (fmpy, in its own process)
-    code = ("import sys; from fmpy import simulate_fmu; r = simulate_fmu(sys.argv[1], stop_time=1.0, "
-            "step_size=0.01, output_interval=0.01, output=['rope.force']); print(repr(float(r['rope.force'][-1])))")
-    ref = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True, check=True)
-    assert t == 1.0 and value == pytest.approx(float(ref.stdout), rel=1e-12), (value, ref.stdout)
+    assert t == 1.0 and value == pytest.approx(_fmpy_rope_force(fmu), rel=1e-12), value
     assert 2.5e4 < value < 4e4, value      # the default 3 t load hangs on the rope
+
+
+def _fmpy_rope_force(fmu, stop=1.0):
+    """rope.force at ``stop`` of the same run in a Python host (fmpy, in its own process)."""
+    code = ("import sys; from fmpy import simulate_fmu; r = simulate_fmu(sys.argv[1], stop_time=float(sys.argv[2]), "
+            "step_size=0.01, output_interval=0.01, output=['rope.force']); print(repr(float(r['rope.force'][-1])))")
+    ref = subprocess.run([sys.executable, "-c", code, str(fmu), repr(stop)], capture_output=True, text=True,
+                         check=True)
+    return float(ref.stdout)
+
+
+def test_libcosim_without_python_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
+    # libcosimc, the C library in the libcosimpy wheel, driven by a C program
+    libcosimpy = pytest.importorskip("libcosimpy")
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler for the C host")
+    from fmpy import read_model_description
+    library = Path(libcosimpy.__file__).parent / "libcosimc" / "libcosimc.so"
+    host = tmp_path / "cosim_c_host"
+    subprocess.run([cc, "-O1", "-o", str(host), str(ROOT / "tests" / "cosim_c_host.c"), "-ldl"], check=True)
+    fmu = hostile_fmus["TruckCrane"]
+    vr = next(v.valueReference for v in read_model_description(str(fmu)).modelVariables if v.name == "rope.force")
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
+    env["PYTHONPATH"] = _site_packages()
+    proc = subprocess.run([str(host), str(library), str(fmu), str(vr)], capture_output=True, text=True,
+                          env=env, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (line,) = [x for x in proc.stdout.splitlines() if x.startswith("value=")]   # libcosim logs to stdout too
+    assert float(line.split("=")[1]) == pytest.approx(_fmpy_rope_force(fmu), rel=1e-12), line
 
 
 def test_the_ecos_command_line_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
