@@ -109,7 +109,8 @@ def harness_input(st: native.NativeStepper, x0, h, sub, U, starts, latches, free
     c = st._c
     raw = ctypes.string_at(ctypes.addressof(c), ctypes.sizeof(c))
     return b"".join([struct.pack("<i", len(raw)), raw, struct.pack("<i", st._p.size), st._p.tobytes(),
-                     st._W.tobytes(), st._M_ch.tobytes(), np.asarray(x0, float).tobytes(),
+                     st._W.tobytes(), st._M_ch.tobytes(),
+                     np.ascontiguousarray(st._C, dtype="<f8").tobytes(), np.asarray(x0, float).tobytes(),
                      struct.pack("<ddii", h, sub, len(U), int(free_run)), np.ascontiguousarray(U).tobytes(),
                      np.ascontiguousarray(starts).tobytes(), latches.tobytes()])
 

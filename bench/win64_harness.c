@@ -4,9 +4,9 @@
  *
  * usage: win64_harness.exe LIBRARY.dll INPUT.bin OUTPUT.bin
  *
- * INPUT (little-endian): int32 sizeof(crane_model), the struct's bytes (its three
+ * INPUT (little-endian): int32 sizeof(crane_model), the struct's bytes (its four
  * pointers are replaced here), int32 n_p, double p[n_p], W[NGEN*NGEN],
- * M_chassis[NQ*NQ], x0[NX], h, sub_step, int32 n_steps, int32 free_run,
+ * M_chassis[NQ*NQ], C_modal[NQ*NQ], x0[NX], h, sub_step, int32 n_steps, int32 free_run,
  * u[n_steps][NU], then the start of each step: x[n_steps][NX], int32 tipped[n_steps].
  * OUTPUT: doubles: crane_rhs(x0, u0); crane_evaluate's diagnostics (M, Q, h, drive,
  * r, vel, support, V, T, rope, lc, dlc); crane_generators (r, J, gam) and
@@ -70,12 +70,15 @@ int main(int argc, char **argv)
     get(&m, 1, sizeof m);
     get(&n_p, 4, 1);
     double *p = malloc(sizeof(double) * n_p), W[CRANE_NGEN * CRANE_NGEN], Mch[CRANE_NQ * CRANE_NQ];
+    double Cm[CRANE_NQ * CRANE_NQ];
     get(p, sizeof(double), n_p);
     get(W, sizeof(double), CRANE_NGEN * CRANE_NGEN);
     get(Mch, sizeof(double), CRANE_NQ * CRANE_NQ);
+    get(Cm, sizeof(double), CRANE_NQ * CRANE_NQ);
     m.p = p;
     m.W = W;
     m.M_chassis = Mch;
+    m.C_modal = Cm;
     double x[CRANE_NX], h, sub_step;
     get(x, sizeof(double), CRANE_NX);
     get(&h, sizeof(double), 1);
