@@ -88,14 +88,28 @@ def test_damping_is_rebuilt_after_a_large_slew(degrees):
     scenario = Scenario("slew", {"load.mass": 3000.0},
                         {"slew.speed_cmd": Profile.pulse(0.5, 0.5 + t_run, w, ramp=0.05)},
                         duration=t_run + 3.0)
+    from truck_crane.signals import OUTPUT_INDEX as OI
+    names = ("energy.kinetic", "energy.potential", "energy.dissipated", "energy.input")
+
+    def balance(sim):
+        o = sim.outputs()
+        return np.array([o[OI[n]] for n in names]) @ np.array([1.0, 1.0, 1.0, -1.0]), o[OI["energy.input"]]
+
     sims = {}
     for backend in ("python", "native") if degrees == 90 else ("native",):
         sim = CraneSimulator({"load.mass": 3000.0}, backend=backend)
         sim.initialize()
         c_start = sim.model.C_modal.copy()
+        e0, _ = balance(sim)
+        builds = 0
         for k in range(int(round(scenario.duration / 0.01))):
             sim.set_input("slew.speed_cmd", scenario.commands["slew.speed_cmd"](k * 0.01))
+            ref = sim._damping_ref
             sim.step(0.01)
+            builds += sim._damping_ref is not ref
+        e1, work = balance(sim)
+        assert builds == degrees // 30 - 1              # just past 30, 60 (.., 150) deg
+        assert abs(e1 - e0) < 1e-6 * work, backend     # the energy balance closes across them
         sims[backend] = sim
     sim = sims["native"]
     assert np.degrees(sim.x[11]) == pytest.approx(degrees, abs=0.5)
