@@ -137,11 +137,14 @@ class BundleGuard:
                     f"incomplete; refusing to run the modules loaded from {self.here}")
         folders = (self.here,) + tuple(self.registry.get(self.digest, ())) if self.digest else (self.here,)
         for name, module in list(sys.modules.items()):
-            if name.split(".")[0] not in PROJECT_PACKAGES:
+            if name.partition(".")[0] not in PROJECT_PACKAGES:
                 continue
             file = getattr(module, "__file__", None) or ""
-            folder = next((f for f in folders if _under(file, f)), None)
-            if folder is not None and not os.path.isfile(os.path.join(resources, os.path.relpath(file, folder))):
-                return (f"{name} is not bundled in this FMU ({os.path.join(resources, os.path.relpath(file, folder))} "
-                        f"is missing); refusing the copy loaded from {folder}")
+            for folder in folders:
+                if _under(file, folder):
+                    own = resources + file[len(folder):]        # the same file in this extraction
+                    if not os.path.isfile(own):
+                        return (f"{name} is not bundled in this FMU ({own} is missing); refusing "
+                                f"the copy loaded from {folder}")
+                    break
         return ""
