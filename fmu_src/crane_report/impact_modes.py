@@ -25,6 +25,8 @@ T_LINEAR = np.arange(0.0, 5.0 + 1e-9, 0.001)
 VARIANTS = (("shipped parameters", {}),
             ("boom sections 0.5 x mass", {"boom.base_mass": 900.0, "boom.middle_mass": 550.0, "boom.fly_mass": 350.0}),
             ("boom sections 1.5 x mass", {"boom.base_mass": 2700.0, "boom.middle_mass": 1650.0, "boom.fly_mass": 1050.0}),
+            ("boom sections 0.1 x mass, no head mass", {"boom.base_mass": 180.0, "boom.middle_mass": 110.0,
+                                                        "boom.fly_mass": 70.0, "boom.head_mass": 0.0}),
             ("c14 x 0.5", {"bearing.stiffness": 0.5}), ("c14 x 2", {"bearing.stiffness": 2.0}),
             ("EI_v x 0.5", {"boom.EI_vertical": 0.5}), ("EI_v x 2", {"boom.EI_vertical": 2.0}),
             ("counterweight 5 t", {"counterweight.mass": 5000.0}),
@@ -53,7 +55,10 @@ def _peak_factors(modes: dict) -> dict:
     c = list(modes["coords"])
     i8, i14 = c.index(8), c.index(14)
     y = linear_impact_response(modes, T_LINEAR)
+    slow = int(np.argmax(modes["share"][i8]))
+    below = modes["omega"] < 0.5 * modes["omega"][slow]       # the load-sway modes
     return {"q8": float(y[:, i8].max() / modes["static"][i8]), "q14": float(y[:, i14].max() / modes["static"][i14]),
+            "sway8": float(modes["share"][i8, below].sum()),
             "t8": float(T_LINEAR[y[:, i8].argmax()]), "share8": float(modes["share"][i8].max()),
             "share14": float(modes["share"][i14, modes["share"][i8].argmax()])}
 
@@ -135,6 +140,8 @@ def section_impact_modes(ctx: Context) -> Section:
     paper_static14 = (p14["I"]["max"] + p14["I"]["min"]) / 2 - p14["II"]["min"]
     paper_f8 = p8["II"]["max"] / paper_static8
     paper_f14 = (p14["II"]["max"] - p14["II"]["min"]) / paper_static14
+    run1 = runs["I"]["boom.dip_vertical_paper"]
+    mean_over_static = float((run1.max() + run1.min()) / 2 / modes["static"][i8])
     vrows, variants = [], {}
     for label, over in VARIANTS:
         f = _peak_factors(impact_load_modes(_variant(base, over)))
@@ -153,6 +160,7 @@ def section_impact_modes(ctx: Context) -> Section:
     numbers = {"static_q8": float(modes["static"][i8]), "static_q14_deg": math.degrees(modes["static"][i14]),
                "modes": table, "linear_peak_factor": lin, "no_hoist_peak_factor": {"q8": sim8, "q14": sim14},
                "case2_peak_factor": {"q8": full8, "q14": full14}, "paper_peak_factor": {"q8": paper_f8, "q14": paper_f14},
+               "model_case1_mean_over_static_q8": mean_over_static,
                "variants": variants, "lead_line_normal_over_weight": lead, "balanced_counterweight": bal}
     md = f"""Why the predicted case II misses on q8 (section 1.1) and not on q14: the impact
 load taken apart mode by mode (`truck_crane.load_modes`). Linearized about the unloaded
@@ -178,7 +186,10 @@ Peak over static deflection (case II):
         ["model, impact load alone, sum of the modal step responses", f"{lin['q8']:.3f}", f"{lin['q14']:.3f}"]])}
 
 The linear modal sum and the simulation agree (last two rows), so the table explains
-the run. The structural reason for the q8 miss: only {100 * lin['share8']:.0f} % of the static q8 lies in the
+the run. The paper's static deflection is read as the mean of its case I; the model's
+case I mean lies {100 * (mean_over_static - 1):.1f} % above its own static deflection (the hoist step's
+oscillation is not symmetric), and if the paper's did the same its q8 factor would be
+{paper_f8 * mean_over_static:.2f}. The structural reason for the q8 miss: only {100 * lin['share8']:.0f} % of the static q8 lies in the
 {g(table[[e['share_q8'] for e in table].index(max(e['share_q8'] for e in table))]['hz'], 3)} Hz mode
 (the load on the boom and the tilting bearing in series), while q14 has
 {100 * lin['share14']:.0f} % there. That mode alone can give q8 at most
@@ -198,9 +209,14 @@ not in the text); in this model the split is not sensitive to the estimated ones
 
 Within ±50 % of the boom and counterweight masses, a factor 2 on either stiffness,
 a much stiffer chassis and ground or a shorter pendulum, q8's factor stays
-{lo8:.2f}-{hi8:.2f}; the paper's {paper_f8:.2f} needs q8's static deflection in one
-lightly damped mode, which this crane's inertia distribution does not give (undamped,
-the modes beat up to the value in the last row, but only seconds later).
+{lo8:.2f}-{hi8:.2f}. Even a boom of a tenth of its mass keeps
+{100 * (1 - variants['boom sections 0.1 x mass, no head mass']['share8']):.0f} % of q8 outside the slow mode,
+{100 * variants['boom sections 0.1 x mass, no head mass']['sway8']:.1f} % of it in the load sway (shipped: {100 * lin['sway8']:.1f} %): the
+load hangs on a rigid rope, so the part of the static deflection that moves it sideways
+(tilt and bending swing the tip horizontally) can only follow through the 0.2 Hz
+pendulum. The paper's {paper_f8:.2f} needs q8's static deflection in one lightly damped
+mode, which this crane does not give (undamped, the modes beat up to the value in the
+last row, but only seconds later).
 
 Readings of the paper's equations checked for a structural difference:
 - Rope force on the boom. The paper's eq. 12 puts the rope drive force on q13 only
