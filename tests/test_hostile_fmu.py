@@ -372,6 +372,16 @@ def test_libcosim_without_python_runs_the_fmu_without_ld_preload(hostile_fmus, t
     assert float(line.split("=")[1]) == pytest.approx(_fmpy_rope_force(fmu), rel=1e-12), line
 
 
+def test_the_ecos_command_preloads_nothing_for_ssp_packages_of_shimmed_fmus(hostile_fmus, tmp_path):
+    from crane_fmi.ecos_command import needs_preload
+    packages = sorted(hostile_fmus["TruckCrane"].parent.glob("*.ssp"))
+    assert len(packages) == 3
+    shimmed = shim_build.compiler("linux64") is not None
+    assert [needs_preload(p) for p in packages] == [not shimmed] * 3
+    (tmp_path / "broken.ssp").write_bytes(b"not a zip")
+    assert needs_preload(tmp_path / "broken.ssp")      # let Ecos say what is wrong, with libpython there
+
+
 def test_the_ecos_command_line_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
     pytest.importorskip("ecospy")
     from crane_fmi.ecos_command import ecos_command
