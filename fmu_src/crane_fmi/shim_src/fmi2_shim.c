@@ -8,8 +8,9 @@
  *  - fmi2GetString/fmi2SetString are answered here: the FMUs have no String
  *    variables, and pythonfmu's conversion of the C strings can fail fatally;
  *  - after pythonfmu returned fmi2Fatal for an instance, nothing more reaches it:
- *    pythonfmu releases its slave when it goes fatal, so a later call or
- *    fmi2FreeInstance would touch freed memory (a leak is better than a double free);
+ *    pythonfmu has released that instance's slave, and a later call or
+ *    fmi2FreeInstance touches it again (fmi2Terminate after a fatal fmi2DoStep
+ *    segfaults the host); a leak is better than a double free;
  *  - on Linux, libpython is made global before pythonfmu's library is loaded, so a
  *    host without Python needs no LD_PRELOAD (pythonfmu's library does not link
  *    libpython, and numpy's extension modules look its symbols up globally).
@@ -21,7 +22,7 @@
  */
 #ifdef _WIN32
 #define _WIN32_WINNT 0x0600        /* InitOnceExecuteOnce */
-#define __USE_MINGW_ANSI_STDIO 1   /* C99 printf formats (%zu) */
+#define __USE_MINGW_ANSI_STDIO 1   /* C99 snprintf: always terminated, %ls */
 #include <windows.h>
 #define INNER_NAME L"pythonfmu-export.dll"
 #else
