@@ -163,8 +163,10 @@ def _check_consistency(v: dict) -> None:
     if v["hoist.mode"] == 0 and v["load.lift_case"] not in (1, 4):
         raise ParameterError("load.lift_case", v["load.lift_case"], 1, 4,
                              reason="not 1 (hanging) or 4 (impact load) with hoist.mode = 0 "
-                                    "(rigid rope); cases 2 and 3 put the load on the ground, "
-                                    "which needs a rope that can go slack (hoist.mode 1 or 2)")
+                                    "(rigid rope); cases 2 and 3 start the load on the ground with "
+                                    "a set part or none of its weight in the rope, which the rigid "
+                                    "rope's start (taut, its force the constraint's) cannot give "
+                                    "(hoist.mode 1 or 2)")
     if v["load.lift_case"] == 2:
         w = (v["load.mass"] + v["load.hook_mass"]) * v["environment.gravity"]   # hook weight
         _check_range(v, "load.initial_rope_force", 0.0, w)
