@@ -27,6 +27,7 @@ GAP_MID = 0.25          # m, end gap of the retracted middle section (geometry c
 ROPE_MIN, ROPE_MAX = 0.5, 80.0   # m, hook block at the head / rope fully paid out
 
 KINEMATIC, FORCE, ELASTIC = 0, 1, 2
+LOAD_COORDS = [9, 10, 13]       # load sway angles and tip-load distance
 
 
 def kinematic_vector(v: dict, names: list[str]) -> np.ndarray:
@@ -243,7 +244,13 @@ class CraneModel:
         _, dPhi = eom.dissipation(q, qd, self.p)
         lc, dlc, _ = eom.cylinder(q, self.p)
         vel = (Jf @ qd).reshape(N_GEN, 3)
-        Cqd = self.C_modal @ qd
+        if slack:       # the load off its rope carries no structural damping (q9, q10, q13)
+            qd_s = qd.copy()
+            qd_s[LOAD_COORDS] = 0.0
+            Cqd = self.C_modal @ qd_s
+            Cqd[LOAD_COORDS] = 0.0
+        else:
+            Cqd = self.C_modal @ qd
         Q = -dV - dPhi - Cqd
         p_diss = float(qd @ dPhi) + float(qd @ Cqd)
         p_in = 0.0

@@ -274,11 +274,24 @@ static int evaluate_rope(const crane_model *m, const double *x, const double *u,
     for (i = 0; i < NQ; i++)
         Q[i] = -dV[i] - dPhi[i];
     p_diss = dot(NQ, qd, dPhi);
-    /* structural damping per mode (truck_crane.modal_damping): Q -= C qd */
-    for (i = 0; i < NQ; i++) {
-        const double cq = dot(NQ, m->C_modal + i * NQ, qd);
-        Q[i] -= cq;
-        p_diss += qd[i] * cq;
+    /* structural damping per mode (truck_crane.modal_damping): Q -= C qd; the load off
+     * its rope (slack) carries none (q9, q10, q13: LOAD_COORDS) */
+    {
+        double qd_s[NQ];
+        const double *qc = qd;
+        if (slack) {
+            memcpy(qd_s, qd, sizeof qd_s);
+            qd_s[9] = qd_s[10] = qd_s[13] = 0.0;
+            qc = qd_s;
+        }
+        for (i = 0; i < NQ; i++) {
+            double cq;
+            if (slack && (i == 9 || i == 10 || i == 13))
+                continue;
+            cq = dot(NQ, m->C_modal + i * NQ, qc);
+            Q[i] -= cq;
+            p_diss += qd[i] * cq;
+        }
     }
 
     /* supports S0..S3 (unilateral, q0..q3) */
