@@ -4,6 +4,7 @@ after fmi2Fatal. Run by tests/test_fmu_shim.py in a subprocess (a crash fails th
 test); prints one JSON record per case, like hostile_driver.py.
 
     python shim_driver.py guid|pointers|fatal|unload FMU
+    python shim_driver.py registry FMU OTHER_FMU
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import ctypes
 import math
 import os
 import sys
-from ctypes import POINTER, byref, c_char_p, c_size_t, c_void_p, cast
+from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p, cast
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -117,7 +118,7 @@ def pointer_cases(md, unzipped):
         "boolean_status_null": (3, s.fmi2GetBooleanStatus, c, 3, None),
         "status_null": (3, s.fmi2GetStatus, c, 0, None),
         "string_status_null": (3, s.fmi2GetStringStatus, c, 1, None),
-        # no instance: nothing to log through
+        # no instance: logged through the latest live instance's logger
         "step_no_instance": (3, s.fmi2DoStep, None, 0.0, 0.01, 1),
         "get_real_no_instance": (3, s.fmi2GetReal, None, vr1, 1, (fmi2Real * 1)()),
         "terminate_no_instance": (3, s.fmi2Terminate, None),
@@ -187,12 +188,130 @@ def unload_cases(md, unzipped, fmu):
     emit(dict(case="unload", **records))
 
 
+def instance_calls(valid_state):
+    """Every fmi2 function taking an instance, as (name, arguments after the instance),
+    with arguments that are valid for a live instance (nvr 0 where values are read)."""
+    vr = (c_uint * 1)(0)
+    reals, ints = (c_double * 1)(), (c_int * 1)()
+    strings = (c_char_p * 1)()
+    out_state, size, status, real, integer = c_void_p(), c_size_t(), c_int(), c_double(), c_int()
+    buf = (ctypes.c_char * 64)()
+    return [
+        ("fmi2SetDebugLogging", (c_int(0), c_size_t(0), None)),
+        ("fmi2SetupExperiment", (c_int(0), c_double(0), c_double(0), c_int(0), c_double(0))),
+        ("fmi2EnterInitializationMode", ()), ("fmi2ExitInitializationMode", ()),
+        ("fmi2Terminate", ()), ("fmi2Reset", ()),
+        ("fmi2GetReal", (vr, c_size_t(1), reals)), ("fmi2GetInteger", (vr, c_size_t(1), ints)),
+        ("fmi2GetBoolean", (vr, c_size_t(1), ints)), ("fmi2GetString", (vr, c_size_t(1), strings)),
+        ("fmi2SetReal", (vr, c_size_t(1), reals)), ("fmi2SetInteger", (vr, c_size_t(1), ints)),
+        ("fmi2SetBoolean", (vr, c_size_t(1), ints)), ("fmi2SetString", (vr, c_size_t(1), strings)),
+        ("fmi2GetFMUstate", (byref(out_state),)), ("fmi2SetFMUstate", (valid_state,)),
+        ("fmi2FreeFMUstate", (byref(c_void_p(valid_state.value)),)),
+        ("fmi2SerializedFMUstateSize", (valid_state, byref(size))),
+        ("fmi2SerializeFMUstate", (valid_state, buf, c_size_t(64))),
+        ("fmi2DeSerializeFMUstate", (buf, c_size_t(64), byref(out_state))),
+        ("fmi2GetDirectionalDerivative", (vr, c_size_t(1), vr, c_size_t(1), reals, reals)),
+        ("fmi2SetRealInputDerivatives", (vr, c_size_t(1), ints, reals)),
+        ("fmi2GetRealOutputDerivatives", (vr, c_size_t(1), ints, reals)),
+        ("fmi2DoStep", (c_double(0), c_double(0.01), c_int(1))), ("fmi2CancelStep", ()),
+        ("fmi2GetStatus", (c_int(0), byref(status))), ("fmi2GetRealStatus", (c_int(2), byref(real))),
+        ("fmi2GetIntegerStatus", (c_int(0), byref(integer))), ("fmi2GetBooleanStatus", (c_int(3), byref(integer))),
+        ("fmi2GetStringStatus", (c_int(1), byref(c_char_p()))),
+    ]
+
+
+def registry_cases(md, unzipped, other_fmu):
+    """Instance pointers the shim did not hand out (garbage, freed, another FMU's) for
+    every function taking one, and FMU states not handed out for the instance
+    (garbage, freed, another instance's): fmi2Error with a log line, nothing touched;
+    the valid instance steps on after each call."""
+    host = Host(md, unzipped, "valid")
+    host.start()
+    dll, c = host.slave.dll, host.slave.component
+    other_md = read_model_description(other_fmu)
+    other = Host(other_md, extract(other_fmu), "other_fmu")
+    other.start()
+    freed_host = Host(md, unzipped, "freed")
+    freed = freed_host.slave.component
+    dll.fmi2FreeInstance(c_void_p(freed))
+    heap = ctypes.create_string_buffer(b"\xab" * 4096)      # readable memory that is no instance
+    state = c_void_p()
+    assert dll.fmi2GetFMUstate(c_void_p(c), byref(state)) == 0
+    instances = {"garbage": c_void_p(GARBAGE), "heap": cast(heap, c_void_p), "freed": c_void_p(freed),
+                 "other_fmu": c_void_p(other.slave.component)}
+    t = 0.0
+    for label, bad in instances.items():
+        for name, args in instance_calls(state) + [("fmi2FreeInstance", ())]:
+            host.messages.clear()
+            result = getattr(dll, name)(bad, *args)
+            status = None if name == "fmi2FreeInstance" else result
+            step = dll.fmi2DoStep(c_void_p(c), c_double(t), c_double(0.01), c_int(1))
+            t += 0.01
+            emit(dict(case=f"instance:{label}:{name}", status=status, step=step,
+                      log=[m for _, m in host.messages]))
+    # FMU states: the second instance's, freed ones, garbage, as input or (get) on entry
+    twin = Host(md, unzipped, "twin")
+    twin.start()
+    twin_state = c_void_p()
+    assert dll.fmi2GetFMUstate(c_void_p(twin.slave.component), byref(twin_state)) == 0
+    gone = c_void_p()
+    assert dll.fmi2GetFMUstate(c_void_p(c), byref(gone)) == 0
+    gone_value = gone.value
+    assert dll.fmi2FreeFMUstate(c_void_p(c), byref(gone)) == 0 and gone.value is None
+    states = {"garbage": c_void_p(GARBAGE), "heap": cast(heap, c_void_p), "freed": c_void_p(gone_value),
+              "other_instance": twin_state}
+    for label, bad in states.items():
+        size, buf = c_size_t(), (ctypes.c_char * 64)()
+        calls = {"fmi2SetFMUstate": (bad,), "fmi2FreeFMUstate": (byref(c_void_p(bad.value)),),
+                 "fmi2SerializedFMUstateSize": (bad, byref(size)),
+                 "fmi2SerializeFMUstate": (bad, buf, c_size_t(64)),
+                 "fmi2GetFMUstate": (byref(c_void_p(bad.value)),)}
+        for name, args in calls.items():
+            host.messages.clear()
+            status = getattr(dll, name)(c_void_p(c), *args)
+            step = dll.fmi2DoStep(c_void_p(c), c_double(t), c_double(0.01), c_int(1))
+            t += 0.01
+            emit(dict(case=f"state:{label}:{name}", status=status, step=step, log=[m for _, m in host.messages]))
+    # the valid states still work: overwrite in place, serialize, deserialize (registered), free
+    t_saved = t
+    handle = state.value
+    overwrite = dll.fmi2GetFMUstate(c_void_p(c), byref(state))
+    size = c_size_t()
+    sized = dll.fmi2SerializedFMUstateSize(c_void_p(c), state, byref(size))
+    blob = (ctypes.c_char * size.value)()
+    serialized = dll.fmi2SerializeFMUstate(c_void_p(c), state, blob, size)
+    copy = c_void_p()
+    deserialized = dll.fmi2DeSerializeFMUstate(c_void_p(c), blob, size, byref(copy))
+    for _ in range(3):
+        dll.fmi2DoStep(c_void_p(c), c_double(t), c_double(0.01), c_int(0))
+        t += 0.01
+    restored = dll.fmi2SetFMUstate(c_void_p(c), copy)
+    step_from_saved = dll.fmi2DoStep(c_void_p(c), c_double(t_saved), c_double(0.01), c_int(0))
+    freed_copy = dll.fmi2FreeFMUstate(c_void_p(c), byref(copy))
+    host.messages.clear()
+    again = dll.fmi2FreeFMUstate(c_void_p(c), byref(c_void_p(copy.value or 0)))   # NULL now: ignored
+    emit(dict(case="state:valid", same_handle=state.value == handle,
+              statuses=[overwrite, sized, serialized, deserialized, restored, step_from_saved, freed_copy, again],
+              copy_after_free=copy.value))
+    # a double fmi2FreeInstance of the second instance (its state freed with it)
+    twin_c = twin.slave.component
+    dll.fmi2FreeInstance(c_void_p(twin_c))
+    host.messages.clear()
+    dll.fmi2FreeInstance(c_void_p(twin_c))
+    emit(dict(case="double_free", log=[m for _, m in host.messages],
+              step=dll.fmi2DoStep(c_void_p(c), c_double(t_saved + 0.01), c_double(0.01), c_int(1))))
+    out = host.outputs()
+    other_step = other.call("doStep", 0.0, 0.01)[0]
+    emit(dict(case="after_all", finite=all(math.isfinite(x) for x in out), other_step=other_step))
+
+
 def main(argv):
     suite, fmu = argv[1], argv[2]
     md = read_model_description(fmu)
     unzipped = extract(fmu)
-    suites = {"guid": guid_cases, "pointers": pointer_cases, "fatal": fatal_cases, "unload": unload_cases}
-    suites[suite](md, unzipped, *([fmu] if suite == "unload" else []))
+    suites = {"guid": guid_cases, "pointers": pointer_cases, "fatal": fatal_cases, "unload": unload_cases,
+              "registry": registry_cases}
+    suites[suite](md, unzipped, *([fmu] if suite == "unload" else argv[3:]))
     emit({"case": "done"})
     return 0
 

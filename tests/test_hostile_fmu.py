@@ -5,7 +5,8 @@ a crash of the host (segfault, abort, fmi2Fatal) fails the test and names the ca
 What must hold everywhere: no fmi2Fatal, no crash; every refusal is fmi2Discard on
 the next doStep with an error message in the host's log that names the cause. The
 second half tests the C shim in front of pythonfmu's library (crane_fmi/shim_src), which
-answers what never reaches Python: a wrong GUID, NULL pointers and String calls
+answers what never reaches Python: a wrong GUID, NULL pointers, instance and state pointers
+it did not hand out, String calls
 (fmi2Error at once, the instance steps on), calls after fmi2Fatal; and hosts without
 Python (a C program, the Ecos CLI, the win64 shim under wine).
 """
@@ -175,8 +176,8 @@ SHIM_DRIVER = Path(__file__).resolve().parent / "shim_driver.py"
 FMI2_FUNCTIONS = re.findall(r"X\((fmi2\w+)\)", (ROOT / "fmu_src/crane_fmi/shim_src/fmi2_shim.h").read_text())
 
 
-def shim_drive(suite, fmu, cwd):
-    return drive(suite, fmu, cwd=cwd, driver=SHIM_DRIVER)
+def shim_drive(suite, fmu, cwd, *more):
+    return drive(suite, fmu, *more, cwd=cwd, driver=SHIM_DRIVER)
 
 
 def test_the_shim_declares_the_whole_fmi2_co_simulation_api():
@@ -252,12 +253,43 @@ def test_null_and_garbage_pointers_and_string_calls_give_fmi2error_and_the_insta
     assert len(cases) == 33 and sum(r["expected"] == FMI_ERROR for r in cases) == 29
     for r in cases:
         assert r["status"] == r["expected"] and r["step"] == FMI_OK, r
-        if r["expected"] == FMI_ERROR and "no_instance" not in r["case"]:   # with the cause
+        if r["expected"] == FMI_ERROR:   # with the cause
             assert len(r["log"]) == 1 and "refused" in r["log"][0], r
+        if "no_instance" in r["case"]:
+            assert "the instance (fmi2Component) is NULL" in r["log"][0], r
     by_case = {r["case"]: r for r in cases}
     assert "value reference 0 (the first given) is not a String variable" in \
         by_case["pointers:set_string_garbage_pointers"]["log"][0]
     assert after["finite"] and abs(after["t"] - 0.33) < 1e-9, after
+
+
+@pytest.mark.parametrize("name, other", [("TruckCrane", "LuffHydraulics"), ("CraneController", "TruckCrane")])
+def test_instance_and_state_pointers_the_shim_did_not_hand_out_are_refused_untouched(hostile_fmus, name, other,
+                                                                                      tmp_path):
+    # unshimmed, or without the registries, the first garbage instance segfaults the host
+    records = {r["case"]: r for r in shim_drive("registry", hostile_fmus[name], tmp_path, hostile_fmus[other])}
+    instance = [r for c, r in records.items() if c.startswith("instance:")]
+    state = [r for c, r in records.items() if c.startswith("state:") and c != "state:valid"]
+    taking_an_instance = [f for f in FMI2_FUNCTIONS if f not in ("fmi2GetTypesPlatform", "fmi2GetVersion",
+                                                                 "fmi2Instantiate")]
+    assert len(taking_an_instance) == 31
+    for kind in ("garbage", "heap", "freed", "other_fmu"):
+        assert sorted(c.split(":")[2] for c in records if c.startswith(f"instance:{kind}:")) == \
+            sorted(taking_an_instance)
+    assert len(instance) == 4 * 31 and len(state) == 4 * 5
+    for r in instance + state:
+        assert r["status"] in (FMI_ERROR, None) and r["step"] == FMI_OK, r      # None: fmi2FreeInstance
+        assert len(r["log"]) == 1, r
+    for r in instance:
+        assert "was not created by this FMU or was freed already; it is left alone" in r["log"][0], r
+    for r in state:
+        assert "FMUstate was not handed out by this instance, or was freed already" in r["log"][0], r
+    valid = records["state:valid"]
+    # get into a live handle overwrites it in place; its copy restores the later time
+    assert valid["same_handle"] and valid["statuses"] == [FMI_OK] * 8 and valid["copy_after_free"] is None
+    assert "was not created by this FMU or was freed already" in records["double_free"]["log"][0]
+    assert records["double_free"]["step"] == FMI_OK
+    assert records["after_all"] == dict(case="after_all", finite=True, other_step=FMI_OK)
 
 
 RAISER = '''

@@ -7,6 +7,9 @@
  *  - NULL arguments pythonfmu would dereference are refused with fmi2Error;
  *  - fmi2GetString/fmi2SetString are answered here: the FMUs have no String
  *    variables, and pythonfmu's conversion of the C strings can fail fatally;
+ *  - instance and FMU-state pointers are checked against registries of what this
+ *    library handed out (a garbage, freed or another instance's pointer is refused with
+ *    fmi2Error, never dereferenced); the host gets the shim's own state handles;
  *  - after pythonfmu returned fmi2Fatal for an instance, nothing more reaches it:
  *    pythonfmu has released that instance's slave, and a later call or
  *    fmi2FreeInstance touches it again (fmi2Terminate after a fatal fmi2DoStep
@@ -85,6 +88,9 @@ static BOOL CALLBACK load_inner(PINIT_ONCE once, PVOID param, PVOID *context)
 
 static INIT_ONCE load_once = INIT_ONCE_STATIC_INIT;
 static void load(void) { InitOnceExecuteOnce(&load_once, load_inner, NULL, NULL); }
+static SRWLOCK registry_lock = SRWLOCK_INIT;
+static void lock(void) { AcquireSRWLockExclusive(&registry_lock); }
+static void unlock(void) { ReleaseSRWLockExclusive(&registry_lock); }
 #else
 static void *inner_lib;
 
@@ -129,15 +135,33 @@ static void load_inner(void)
 
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static void load(void) { pthread_once(&load_once, load_inner); }
+static pthread_mutex_t registry_lock = PTHREAD_MUTEX_INITIALIZER;
+static void lock(void) { pthread_mutex_lock(&registry_lock); }
+static void unlock(void) { pthread_mutex_unlock(&registry_lock); }
 #endif
 
 /* ---- instances and logging ---------------------------------------------------- */
+/* An FMU state as the host sees it: the shim's handle around pythonfmu's state, so
+ * that fmi2GetFMUstate can overwrite a state in place (FMI 2.0, 2.1.8) and every
+ * handle can be checked against its instance's list before pythonfmu sees it. */
+typedef struct {
+    fmi2FMUstate inner;
+} State;
+
 typedef struct {
     fmi2Component inner;            /* pythonfmu's instance */
     fmi2CallbackFunctions cb;       /* the host's callbacks (logger never NULL here) */
     char name[128];
     int fatal;                      /* pythonfmu answered fmi2Fatal once */
+    State **states;                 /* the states handed out for this instance, not yet freed */
+    size_t n_states, cap_states;
 } Shim;
+
+/* The instances this library created and has not freed: a pointer is looked up here
+ * (compared, never dereferenced) before it is used. A short array: hosts run a few
+ * instances, scanning it costs nanoseconds against a call into Python. */
+static Shim **live;
+static size_t n_live, cap_live;
 
 static void silent(fmi2ComponentEnvironment env, fmi2String name, fmi2Status s, fmi2String cat, fmi2String msg, ...)
 {
@@ -169,11 +193,82 @@ static void say(const fmi2CallbackFunctions *cb, const char *instance, fmi2Statu
                msg);
 }
 
+static int is_live(const void *c)
+{
+    for (size_t i = n_live; i-- > 0;)
+        if (live[i] == c)
+            return 1;
+    return 0;
+}
+
+static int register_instance(Shim *s)
+{
+    int ok = 1;
+    lock();
+    if (n_live == cap_live) {
+        size_t cap = cap_live ? 2 * cap_live : 16;
+        Shim **grown = realloc(live, cap * sizeof *grown);
+        if (grown)
+            live = grown, cap_live = cap;
+        else
+            ok = 0;
+    }
+    if (ok)
+        live[n_live++] = s;
+    unlock();
+    return ok;
+}
+
+/* 1 if s was live (and is not any more). */
+static int unregister_instance(const void *s)
+{
+    int found = 0;
+    lock();
+    for (size_t i = 0; i < n_live; i++)
+        if (live[i] == s) {
+            memmove(live + i, live + i + 1, (n_live - i - 1) * sizeof *live);
+            n_live--;
+            found = 1;
+            break;
+        }
+    unlock();
+    return found;
+}
+
+/* A call with an instance pointer this library does not know: no instance logger to
+ * say so through, so the most recently created live instance's (its host's), else
+ * stderr. The callbacks are copied under the lock and called outside it: the logger
+ * may wait for the host's own locks (a Python host's GIL). */
+static void say_unknown(const void *c, const char *fn)
+{
+    fmi2CallbackFunctions cb = {0};
+    char why[160];
+    lock();
+    if (n_live)
+        cb = live[n_live - 1]->cb;
+    unlock();
+    if (c == NULL)
+        snprintf(why, sizeof why, "the instance (fmi2Component) is NULL");
+    else
+        snprintf(why, sizeof why, "instance %p was not created by this FMU or was freed already; "
+                 "it is left alone", c);
+    if (cb.logger)
+        say(&cb, "", fmi2Error, "%s: refused: %s", fn, why);
+    else
+        fprintf(stderr, "%s: refused: %s\n", fn, why);
+}
+
 /* fmi2OK if the call may go to pythonfmu; else the status to answer. */
 static fmi2Status usable(Shim *s, const char *fn)
 {
-    if (!s)                      /* nothing to log through */
+    int known;
+    lock();
+    known = s && is_live(s);
+    unlock();
+    if (!known) {
+        say_unknown(s, fn);
         return fmi2Error;
+    }
     if (s->fatal) {
         say(&s->cb, s->name, fmi2Fatal, "%s: refused: this instance answered fmi2Fatal before; "
             "only fmi2FreeInstance may follow (FMI 2.0, 2.1.3)", fn);
@@ -252,6 +347,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(s);
         return NULL;
     }
+    if (!register_instance(s)) {
+        say(functions, instanceName, fmi2Error, "%s: out of memory", fn);
+        inner_fmi2FreeInstance(s->inner);
+        free(s);
+        return NULL;
+    }
     return s;
 }
 
@@ -260,11 +361,21 @@ void fmi2FreeInstance(fmi2Component c)
     Shim *s = (Shim *)c;
     if (!s)
         return;
+    if (!unregister_instance(s)) {  /* freed before, or never ours: logged, left alone */
+        say_unknown(s, "fmi2FreeInstance");
+        return;
+    }
     if (s->fatal) {             /* pythonfmu released its slave already: leave it, and our copy */
         say(&s->cb, s->name, fmi2Warning, "fmi2FreeInstance: not passed on after fmi2Fatal: pythonfmu "
             "released this instance's slave already, freeing it again could crash the host");
         return;
     }
+    /* the states the host did not free die with their instance (FMI 2.0, 2.1.8) */
+    for (size_t i = 0; i < s->n_states; i++) {
+        inner_fmi2FreeFMUstate(s->inner, &s->states[i]->inner);
+        free(s->states[i]);
+    }
+    free(s->states);
     inner_fmi2FreeInstance(s->inner);
     free(s);
 }
@@ -339,19 +450,79 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return no_strings(s, "fmi2SetString", vr, nvr);
 }
 
-/* FMU states: the pointers pythonfmu would dereference. */
+/* FMU states: the host holds the shim's State handles; each is looked up in its
+ * instance's list before pythonfmu sees the state inside it. */
+static size_t state_index(const Shim *s, const void *handle)
+{
+    for (size_t i = 0; i < s->n_states; i++)
+        if (s->states[i] == handle)
+            return i;
+    return (size_t)-1;
+}
+
+#define KNOWN_STATE(fn, handle)                                                                   \
+    size_t at_ = state_index(s, handle);                                                          \
+    if (at_ == (size_t)-1)                                                                        \
+        return refuse(s, fn, "FMUstate was not handed out by this instance, or was freed already " \
+                      "(FMI 2.0, 2.1.8); it is left alone");                                       \
+    State *st = s->states[at_];
+
+/* A new handle for pythonfmu's state, in s's list; NULL (state freed) if out of memory. */
+static State *adopt(Shim *s, fmi2FMUstate inner)
+{
+    State *st = malloc(sizeof *st);
+    if (st && s->n_states == s->cap_states) {
+        size_t cap = s->cap_states ? 2 * s->cap_states : 8;
+        State **grown = realloc(s->states, cap * sizeof *grown);
+        if (grown)
+            s->states = grown, s->cap_states = cap;
+        else
+            free(st), st = NULL;
+    }
+    if (!st) {
+        inner_fmi2FreeFMUstate(s->inner, &inner);
+        return NULL;
+    }
+    st->inner = inner;
+    s->states[s->n_states++] = st;
+    return st;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    SHIM(c, "fmi2GetFMUstate")
-    NEED(state, "fmi2GetFMUstate", "FMUstate is NULL")
-    return seen(s, inner_fmi2GetFMUstate(s->inner, state));
+    const char *fn = "fmi2GetFMUstate";
+    SHIM(c, fn)
+    NEED(state, fn, "FMUstate is NULL")
+    State *old = NULL;
+    if (*state) {               /* FMI 2.0: a state of this instance, to be overwritten */
+        KNOWN_STATE(fn, *state)
+        old = st;
+    }
+    fmi2FMUstate inner = NULL;
+    fmi2Status status = seen(s, inner_fmi2GetFMUstate(s->inner, &inner));
+    if (status > fmi2Warning)
+        return status;
+    if (!inner)
+        return refuse(s, fn, "pythonfmu returned no state");
+    if (old) {                  /* the same handle, now holding the new state */
+        fmi2FMUstate previous = old->inner;
+        old->inner = inner;
+        inner_fmi2FreeFMUstate(s->inner, &previous);
+        return status;
+    }
+    State *st = adopt(s, inner);
+    if (!st)
+        return refuse(s, fn, "out of memory");
+    *state = st;
+    return status;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     SHIM(c, "fmi2SetFMUstate")
     NEED(state, "fmi2SetFMUstate", "FMUstate is NULL")
-    return seen(s, inner_fmi2SetFMUstate(s->inner, state));
+    KNOWN_STATE("fmi2SetFMUstate", state)
+    return seen(s, inner_fmi2SetFMUstate(s->inner, st->inner));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
@@ -360,28 +531,48 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
     NEED(state, "fmi2FreeFMUstate", "FMUstate is NULL")
     if (!*state)                /* FMI 2.0, 2.1.8: a NULL state is ignored */
         return fmi2OK;
-    return seen(s, inner_fmi2FreeFMUstate(s->inner, state));
+    KNOWN_STATE("fmi2FreeFMUstate", *state)
+    s->states[at_] = s->states[--s->n_states];
+    fmi2Status status = seen(s, inner_fmi2FreeFMUstate(s->inner, &st->inner));
+    free(st);
+    *state = NULL;              /* FMI 2.0, 2.1.8: "returns a null pointer" */
+    return status;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     SHIM(c, "fmi2SerializedFMUstateSize")
     NEED(state && size, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL")
-    return seen(s, inner_fmi2SerializedFMUstateSize(s->inner, state, size));
+    KNOWN_STATE("fmi2SerializedFMUstateSize", state)
+    return seen(s, inner_fmi2SerializedFMUstateSize(s->inner, st->inner, size));
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
     SHIM(c, "fmi2SerializeFMUstate")
     NEED(state && (bytes || size == 0), "fmi2SerializeFMUstate", "FMUstate is NULL, or bytes with size > 0")
-    return seen(s, inner_fmi2SerializeFMUstate(s->inner, state, bytes, size));
+    KNOWN_STATE("fmi2SerializeFMUstate", state)
+    return seen(s, inner_fmi2SerializeFMUstate(s->inner, st->inner, bytes, size));
 }
 
+/* The new state is this instance's (*state on entry is not looked at: FMI 2.0 asks for
+ * a new copy). */
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
-    SHIM(c, "fmi2DeSerializeFMUstate")
-    NEED(state && (bytes || size == 0), "fmi2DeSerializeFMUstate", "FMUstate is NULL, or bytes with size > 0")
-    return seen(s, inner_fmi2DeSerializeFMUstate(s->inner, bytes, size, state));
+    const char *fn = "fmi2DeSerializeFMUstate";
+    SHIM(c, fn)
+    NEED(state && (bytes || size == 0), fn, "FMUstate is NULL, or bytes with size > 0")
+    fmi2FMUstate inner = NULL;
+    fmi2Status status = seen(s, inner_fmi2DeSerializeFMUstate(s->inner, bytes, size, &inner));
+    if (status > fmi2Warning)
+        return status;
+    if (!inner)
+        return refuse(s, fn, "pythonfmu returned no state");
+    State *st = adopt(s, inner);
+    if (!st)
+        return refuse(s, fn, "out of memory");
+    *state = st;
+    return status;
 }
 
 /* Derivatives: not provided by these FMUs; pythonfmu answers fmi2Error itself. */
