@@ -367,7 +367,7 @@ def reextraction_cases(fmu, md, package, physics_file):
     gone = str(extract(fmu))     # same build, one bundled physics file removed
     os.remove(os.path.join(gone, "resources", *physics_file.split("/")))
     emit(run_once(md, gone, "missing_file"))
-    other = str(extract(fmu))    # another build: a different digest gets its own copy
+    other = str(extract(fmu))    # another digest file, the same slave module and package bytes
     with open(os.path.join(other, "resources", "bundle_digest.txt"), "w") as f:
         f.write("0" * 64)
     record = run_once(md, other, "other_build")
@@ -375,8 +375,58 @@ def reextraction_cases(fmu, md, package, physics_file):
                                  if (getattr(m, "__file__", None) or "").startswith(other + os.sep))))
 
 
+def builds_cases(official, marked, changed):
+    """Three builds of TruckCrane in one process: the official one, one whose slave
+    module marks an output in __init__ (same packages), one with other bytes in its
+    truck_crane package. Each slave class is its own build's; the third is refused."""
+    def host_of(fmu, name):
+        md = read_model_description(fmu)
+        return Host(md, str(extract(fmu)), name), md
+    first, md = host_of(official, "official")
+    out = next(v for v in md.modelVariables if v.causality == "output" and v.type == "Real")
+    second, _ = host_of(marked, "marked")
+    before_init = [h.call("getReal", [out.valueReference])[1][0] for h in (first, second)]
+    for h in (first, second):
+        h.start()
+        h.call("doStep", 0.0, 0.01)
+    emit(dict(case="builds:own_code", before_init=before_init,
+              worst=[max(s for _, s in h.statuses) for h in (first, second)],
+              slave_modules=sorted(k for k in sys.modules if k.startswith("truck_crane_slave")),
+              logs=[h.errors() for h in (first, second)]))
+    modules = dict(project_modules())
+    third, _ = host_of(changed, "changed")
+    third.start()
+    third.call("doStep", 0.0, 0.01)
+    emit(third.record("builds:changed_package", log=third.errors(),
+                      modules_changed=sorted(k for k, m in project_modules().items() if modules.get(k) is not m),
+                      digests=[open(os.path.join(str(h.slave.unzipDirectory), "resources", "bundle_digest.txt")).read()
+                               for h in (first, third)]))
+    first.statuses.clear()
+    first.call("doStep", 0.01, 0.01)       # the first build runs on, on its own modules
+    emit(first.record("builds:first_after", truck_crane=os.path.abspath(sys.modules["truck_crane.simulator"].__file__),
+                      first_dir=os.path.abspath(str(first.slave.unzipDirectory))))
+
+
+def sequence_cases(fmus):
+    """fmpy.simulate_fmu of each FMU in turn, in one process (each extraction is
+    deleted after its run): the later FMUs reuse the same bytes of crane_fmi that
+    the first one imported, and import what it did not from their own extraction."""
+    from fmpy import simulate_fmu
+    seen = {}
+    for fmu in fmus:
+        result = simulate_fmu(fmu, stop_time=0.1, output_interval=0.01)
+        module = sys.modules.get("crane_fmi.slave_base")
+        emit(dict(case=f"sequence:{os.path.basename(fmu)}", t_end=float(result["time"][-1]),
+                  slave_base_as_before=bool(seen) and all(m is module for m in seen.values())))
+        seen[fmu] = module
+
+
 def main(argv):
     suite, fmu = argv[1], argv[2]
+    if suite in ("builds", "sequence"):
+        builds_cases(*argv[2:5]) if suite == "builds" else sequence_cases(argv[2:])
+        emit({"case": "done"})
+        return 0
     unzipped = extract(fmu)
     md = read_model_description(fmu)
     host = Host(md, unzipped) if suite != "unbundled" else None

@@ -108,7 +108,8 @@ def test_rebuild_replaces_the_fmu(probe_fmu, tmp_path):
 
 def _script_of(fmu, tmp_path):
     script = tmp_path / "tooling_probe_slave.py"
-    script.write_bytes(zipfile.ZipFile(fmu).read("resources/tooling_probe_slave.py"))
+    zf = zipfile.ZipFile(fmu)      # the slave module is named after its build (crane_fmi.builder)
+    script.write_bytes(zf.read(f"resources/{zf.read('resources/slavemodule.txt').decode()}.py"))
     return script
 
 

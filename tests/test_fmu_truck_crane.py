@@ -225,8 +225,12 @@ def test_experiment_and_capabilities(md, fmu):
     names = zipfile.ZipFile(fmu).namelist()
     requirements = zipfile.ZipFile(fmu).read("resources/requirements.txt").decode().split()
     assert {"numpy", "scipy"} <= set(requirements)
+    # the slave module under a name of its own build (crane_fmi.builder)
+    slave_module = zipfile.ZipFile(fmu).read("resources/slavemodule.txt").decode()
+    digest = zipfile.ZipFile(fmu).read("resources/bundle_digest.txt").decode()
+    assert slave_module == f"truck_crane_slave_{digest[:16]}"
     for needed in ("resources/truck_crane/data/ad16.toml", "resources/truck_crane/generated/crane_eom.py",
-                   "resources/truck_crane/simulator.py", "resources/truck_crane_slave.py"):
+                   "resources/truck_crane/simulator.py", f"resources/{slave_module}.py"):
         assert needed in names
     native = ROOT / "fmu_src" / "truck_crane" / "_native"
     for lib in (native.glob("*.so") if native.is_dir() else ()):

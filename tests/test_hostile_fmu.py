@@ -129,6 +129,67 @@ def test_an_fmu_without_its_bundled_physics_refuses_the_hosts_copy(hostile_fmus,
     assert any(f"{package}" in m and "not bundled in this FMU" in m for m in record["errors"]), record
 
 
+def test_fmus_of_one_build_run_one_after_another_share_their_common_package(hostile_fmus, tmp_path):
+    # crane_fmi is the same bytes in all three: the later FMUs reuse TruckCrane's modules
+    # after fmpy deleted its extraction, and import the parts it never needed (their own
+    # tables) from their own extraction (before that fix: ModuleNotFoundError, fmi2Fatal)
+    records = drive("sequence", *(hostile_fmus[n] for n in FMUS), cwd=tmp_path)
+    assert [r["t_end"] for r in records] == [pytest.approx(0.1)] * 3, records
+    assert [r["slave_base_as_before"] for r in records] == [False, True, True], records
+
+
+MARKER = """
+
+# test-only: this build's instances start with a marked output (crane_fmi/builder.py
+# names the slave module after the build, so it is imported as itself)
+_unmarked_init = TruckCrane.__init__
+
+
+def _marked_init(self, **kwargs):
+    _unmarked_init(self, **kwargs)
+    first_output = [v.name for v in TABLE if v.causality == "output" and v.type == "Real"][0]
+    self.values[TABLE.value_reference(first_output)] = 4242.0
+
+
+TruckCrane.__init__ = _marked_init
+"""
+
+
+def test_two_builds_of_one_fmu_in_one_process_each_run_their_own_code_or_are_refused(hostile_fmus, tmp_path):
+    # before: pythonfmu imported the slave module by its script name, and a second build
+    # got the first build's cached module and class (ran the first build's code, silently)
+    src = ROOT / "fmu_src"
+    marked = tmp_path / "marked" / "truck_crane_slave.py"
+    marked.parent.mkdir()
+    marked.write_text((src / "crane_fmi/slaves/truck_crane_slave.py").read_text() + MARKER)
+    changed = tmp_path / "changed_src" / "truck_crane"      # other bytes in one physics file
+    shutil.copytree(src / "truck_crane", changed, ignore=shutil.ignore_patterns("__pycache__", ".*"))
+    (changed / "simulator.py").write_text((changed / "simulator.py").read_text() + "\n# another build\n")
+    build = ("import sys; from crane_fmi.builder import build_fmu; "
+             "build_fmu(sys.argv[1], sys.argv[2], project_files=sys.argv[3:], quiet=True)")
+    env = dict(os.environ, PYTHONPATH=str(src))
+    for script, dest, physics in ((marked, "m", src / "truck_crane"), (src / "crane_fmi/slaves/truck_crane_slave.py",
+                                                                        "c", changed)):
+        subprocess.run([sys.executable, "-c", build, str(script), str(tmp_path / dest), str(src / "crane_fmi"),
+                        str(physics)], check=True, env=env, capture_output=True, timeout=300)
+    own, changed_run, first_after = drive("builds", hostile_fmus["TruckCrane"], tmp_path / "m/TruckCrane.fmu",
+                                          tmp_path / "c/TruckCrane.fmu", cwd=tmp_path)
+    # the official build and the marked one: each its own slave module and class
+    assert own["before_init"][0] != 4242.0 and own["before_init"][1] == 4242.0, own
+    assert own["worst"] == [FMI_OK, FMI_OK] and own["logs"] == [[], []], own
+    assert len(own["slave_modules"]) == 2, own
+    # other bytes in truck_crane: one copy of a package per process, so refused, with
+    # both builds' digests named; the running build's modules stay in place
+    assert changed_run["worst"] == FMI_DISCARD, changed_run
+    first_digest, changed_digest = changed_run["digests"]
+    assert first_digest != changed_digest
+    refusal = [m for m in changed_run["log"] if "bundles truck_crane" in m and "but this process already runs build" in m]
+    assert refusal and first_digest in refusal[0] and changed_digest in refusal[0], changed_run["log"]
+    assert changed_run["modules_changed"] == [], changed_run
+    assert first_after["worst"] == FMI_OK, first_after
+    assert first_after["truck_crane"].startswith(first_after["first_dir"] + os.sep), first_after
+
+
 @pytest.mark.parametrize("name, package, physics", [("TruckCrane", "truck_crane", "truck_crane.simulator"),
                                                      ("LuffHydraulics", "crane_parts", "crane_parts.luff_hydraulics"),
                                                      ("CraneController", "crane_parts", "crane_parts.crane_controller")])
@@ -153,8 +214,8 @@ def test_a_second_extraction_of_one_build_reuses_its_bundled_modules(hostile_fmu
         assert rec["worst"] == FMI_DISCARD, rec
         assert any("not bundled in this FMU" in m and gone_file in m and "is missing" in m
                    for m in rec["errors"]), rec["errors"]
-    # another build (digest) of the same FMU, its files all there: runs (pythonfmu takes
-    # the slave class it imported first: the first build's code)
+    # the digest file changed alone (same slave module, same package bytes): runs; a
+    # real second build is test_two_builds_of_one_fmu_in_one_process_...
     assert other["worst"] == FMI_OK, other
 
 

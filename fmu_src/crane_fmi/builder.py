@@ -91,16 +91,51 @@ def _bytecode(entries: dict) -> dict:
 BUNDLE_DIGEST = "resources/bundle_digest.txt"
 
 
-def bundle_digest(entries: dict) -> str:
-    """SHA-256 over the names and bytes of every file in ``resources/`` (the slave
-    module and the bundled packages; the digest file itself excluded)."""
+#: File in ``resources/`` with one line ``<package> <SHA-256>`` per bundled package
+#: (crane_fmi/bundle_guard.py: two FMUs may share a package's modules in one process
+#: only where their copies are the same bytes).
+PACKAGE_DIGESTS = "resources/package_digests.txt"
+
+
+def _sources(entries: dict, prefix: str):
+    """Names under ``prefix`` whose bytes are code or data, not bytecode derived from them."""
+    return [n for n in sorted(entries) if n.startswith(prefix) and "/__pycache__/" not in n
+            and not n.endswith(".pyc")]
+
+
+def _digest(entries: dict, names) -> str:
     h = hashlib.sha256()
-    for name in sorted(entries):
-        if name.startswith("resources/") and name != BUNDLE_DIGEST:
-            data = entries[name]
-            h.update(f"{name}\0{len(data)}\0".encode())
-            h.update(data)
+    for name in names:
+        data = entries[name]
+        h.update(f"{name}\0{len(data)}\0".encode())
+        h.update(data)
     return h.hexdigest()
+
+
+def bundle_digest(entries: dict) -> str:
+    """SHA-256 over the names and bytes of every source file in ``resources/`` (the
+    slave module under its name from pythonfmu, the bundled packages and their
+    digests; bytecode and the digest file itself excluded)."""
+    return _digest(entries, [n for n in _sources(entries, "resources/") if n != BUNDLE_DIGEST])
+
+
+def package_digests(entries: dict) -> dict:
+    """{package: SHA-256 of its source files} for each folder in ``resources/``."""
+    tops = sorted({n.split("/")[1] for n in entries if n.count("/") >= 2 and n.startswith("resources/")})
+    return {top: _digest(entries, _sources(entries, f"resources/{top}/")) for top in tops}
+
+
+def _unique_slave_module(entries: dict, digest: str) -> str:
+    """Rename the slave module to ``<stem>_<digest[:16]>`` (and slavemodule.txt with it).
+
+    pythonfmu 0.7.0 imports the slave module by that name (``PyImport_ImportModule``)
+    and takes the class from the module it gets: a second build of the same FMU in a
+    process would otherwise get the first build's cached module and run its class."""
+    stem = entries["resources/slavemodule.txt"].decode().strip()
+    name = f"{stem}_{digest[:16]}"
+    entries[f"resources/{name}.py"] = entries.pop(f"resources/{stem}.py")
+    entries["resources/slavemodule.txt"] = name.encode()
+    return name
 
 
 def _build_isolated(script: Path, dest_dir: Path, staged) -> Path:
@@ -130,10 +165,9 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
     Parameters
     ----------
     slave_script : path
-        Python file defining one ``TableSlave``/``Fmi2Slave`` class.  Its stem is
-        the slave module name inside the FMU and must be unique across the
-        project's FMUs (two FMUs with the same slave module name cannot be
-        loaded into one process).
+        Python file defining one ``TableSlave``/``Fmi2Slave`` class.  Inside the
+        FMU it is the module ``<stem>_<first 16 hex digits of the bundle digest>``,
+        so that each build's slave module is imported as itself.
     dest_dir : path
         Output directory (created if missing).  The FMU is named after the
         class's ``modelName`` (the class name); an existing file is replaced.
@@ -177,8 +211,12 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
 
     with zipfile.ZipFile(fmu_path) as zf:
         entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    entries.pop(BUNDLE_DIGEST, None)
+    entries[PACKAGE_DIGESTS] = "".join(f"{p} {d}\n" for p, d in package_digests(entries).items()).encode()
+    digest = bundle_digest(entries)
+    _unique_slave_module(entries, digest)
     entries.update(_bytecode(entries))
-    entries[BUNDLE_DIGEST] = bundle_digest(entries).encode()
+    entries[BUNDLE_DIGEST] = digest.encode()
     entries["modelDescription.xml"] = complete_model_description(
         entries["modelDescription.xml"], table,
         description=(slave_class.__doc__ or "").strip().splitlines()[0] if slave_class.__doc__ else None,
