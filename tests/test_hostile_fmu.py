@@ -133,9 +133,10 @@ def test_fmus_of_one_build_run_one_after_another_share_their_common_package(host
     # crane_fmi is the same bytes in all three: the later FMUs reuse TruckCrane's modules
     # after fmpy deleted its extraction, and import the parts it never needed (their own
     # tables) from their own extraction (before that fix: ModuleNotFoundError, fmi2Fatal)
-    records = drive("sequence", *(hostile_fmus[n] for n in FMUS), cwd=tmp_path)
-    assert [r["t_end"] for r in records] == [pytest.approx(0.1)] * 3, records
-    assert [r["slave_base_as_before"] for r in records] == [False, True, True], records
+    # (TruckCrane twice: the second extraction is the one deleted last)
+    records = drive("sequence", hostile_fmus["TruckCrane"], *(hostile_fmus[n] for n in FMUS), cwd=tmp_path)
+    assert [r["t_end"] for r in records] == [pytest.approx(0.1)] * 4, records
+    assert [r["slave_base_as_before"] for r in records] == [False, True, True, True], records
 
 
 MARKER = """

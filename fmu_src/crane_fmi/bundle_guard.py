@@ -179,15 +179,15 @@ class BundleGuard:
         (the same bytes), first: the folder it was loaded from may be gone, e.g. another
         FMU's extraction that its host deleted after the run."""
         path = getattr(package, "__path__", None)
-        if not isinstance(path, list):      # a module, or a namespace package (follows sys.path)
+        file = getattr(package, "__file__", None) or ""
+        if not isinstance(path, list) or not file:  # a module, or a namespace package (follows sys.path)
             return
-        for entry in list(path):
-            for folder in self.copies:
-                if _under(entry, folder):
-                    here = self.here + entry[len(folder):]
-                    if os.path.isdir(here):
-                        path[:] = [here] + [p for p in path if p != here and os.path.isdir(p)]
-                        return
+        for folder in self.copies:          # the folder it was imported from, by its __init__.py
+            if _under(file, folder):
+                here = self.here + os.path.dirname(file)[len(folder):]
+                if os.path.isdir(here):
+                    path[:] = [here] + [p for p in path if p != here and os.path.isdir(p)]
+                return
 
     def check(self, names) -> str:
         """After the slave's imports: '' if the modules ``names`` are this FMU's own
