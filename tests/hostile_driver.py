@@ -421,8 +421,25 @@ def sequence_cases(fmus):
         seen[fmu] = module
 
 
+def classes_cases(md, unzipped, n=15):
+    """n instantiate/initialize/step/free cycles of one extraction: pythonfmu runs the
+    slave module again each time; one slave class stays (bundle_guard.ReusedSlaveClass)
+    and its module's namespace lives on (pythonfmu releases a reference to it each time)."""
+    import gc
+    worst = [run_once(md, unzipped, f"cycle{i}")["worst"] for i in range(n)]
+    gc.collect()
+    name = md.coSimulation.modelIdentifier
+    emit(dict(case="classes", worst=worst,
+              classes=sum(1 for o in gc.get_objects() if isinstance(o, type) and o.__name__ == name
+                          and any(b.__name__ == "Fmi2Slave" for b in o.__mro__[1:]))))
+
+
 def main(argv):
     suite, fmu = argv[1], argv[2]
+    if suite == "classes":
+        classes_cases(read_model_description(fmu), str(extract(fmu)))
+        emit({"case": "done"})
+        return 0
     if suite in ("builds", "sequence"):
         builds_cases(*argv[2:5]) if suite == "builds" else sequence_cases(argv[2:])
         emit({"case": "done"})

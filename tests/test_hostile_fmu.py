@@ -139,6 +139,18 @@ def test_fmus_of_one_build_run_one_after_another_share_their_common_package(host
     assert [r["slave_base_as_before"] for r in records] == [False, True, True, True], records
 
 
+@pytest.mark.parametrize("name", FMUS)
+def test_instantiations_of_one_extraction_keep_one_slave_class(hostile_fmus, name, tmp_path):
+    # pythonfmu runs the slave module again at every instantiation and leaks the new
+    # class (bench_memory --dist: TruckCrane 25.1 -> 9.6 kB per simulate_fmu call with
+    # one class); it also drops a reference to the module's namespace each time, which
+    # the leaked classes had held up (without the kept reference: NameError, fmi2Fatal
+    # in the 10th instantiation)
+    (r,) = drive("classes", hostile_fmus[name], cwd=tmp_path)
+    assert r["worst"] == [FMI_OK] * 15, r
+    assert r["classes"] == 1, r
+
+
 MARKER = """
 
 # test-only: this build's instances start with a marked output (crane_fmi/builder.py

@@ -42,6 +42,8 @@ modules therefore call this guard before their first project import
 The slave loads this file by its path (``crane_fmi`` itself may be another FMU's
 cached copy at that point), so it imports nothing of the project.
 """
+import abc
+import ctypes
 import os
 import sys
 import types
@@ -262,3 +264,40 @@ class BundleGuard:
                                 f"the copy loaded from {folder}")
                     break
         return ""
+
+
+class ReusedSlaveClass(abc.ABCMeta):
+    """Metaclass of an FMU's slave class: the class the slave module defined first.
+
+    pythonfmu 0.7.0 runs the slave module's code again at every instantiation (in the
+    cached module's namespace, with fresh locals, to find the class by its ``__mro__``)
+    and keeps a list of that new class's ``__mro__`` alive (a reference it never
+    releases), so every instantiation left one more class object behind. The class
+    statement then gives the module's existing class of that name (this build's: the
+    module name holds the build digest), and the new body is dropped.
+
+    pythonfmu also releases a reference to the slave module's namespace it never took
+    (``Py_DECREF(pGlobals)`` of ``PyModule_GetDict``'s borrowed reference) each time:
+    the leaked classes' methods held it up before. One reference per run of the class
+    statement is taken here instead, or the namespace is freed after a few
+    instantiations (measured: a NameError in the 10th)."""
+
+    def __new__(mcls, name, bases, namespace, **kwargs):
+        module = sys.modules.get(namespace.get("__module__", ""))
+        existing = getattr(module, name, None) if module is not None else None
+        if isinstance(existing, abc.ABCMeta) and existing.__qualname__ == namespace.get("__qualname__"):
+            cell = namespace.get("__classcell__")      # the body's super(): Python checks the cell
+            if cell is not None:
+                cell.cell_contents = existing
+            # a reference never released, as the leaked classes' was: a list of them
+            # would be freed at interpreter exit, and pythonfmu's exit-time teardown
+            # runs after that
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
+            return existing
+        return super().__new__(mcls, name, bases, namespace, **kwargs)
+
+
+# One metaclass object per process: pythonfmu's leaked __mro__ lists (above) also take
+# every class bound in the slave module's namespace, the metaclass among them, and
+# this file is loaded afresh at each instantiation.
+ReusedSlaveClass = _holder().__dict__.setdefault("slave_metaclass", ReusedSlaveClass)

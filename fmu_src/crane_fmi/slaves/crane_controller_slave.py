@@ -41,7 +41,11 @@ _OUTPUTS = ["hoist.speed_cmd", "luff.speed_cmd", "slew.speed_cmd", "telescope.sp
             "luff.angle_reference"]
 
 
-class CraneController(TableSlave, Fmi2Slave):
+# in an FMU, one class per build, however often pythonfmu runs this file (bundle_guard.py)
+_METACLASS = _guard_module.ReusedSlaveClass if _GUARD is not None and _GUARD.in_fmu else type
+
+
+class CraneController(TableSlave, Fmi2Slave, metaclass=_METACLASS):
     """Operator command profiles, luff-angle PI, slew-speed control and load-moment limiter."""
 
     variable_table = TABLE

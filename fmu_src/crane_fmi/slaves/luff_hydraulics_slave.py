@@ -37,7 +37,11 @@ _FOREIGN = (_GUARD.check(("crane_fmi.slave_base", "crane_parts.luff_hydraulics")
             else f"crane_fmi/bundle_guard.py is not bundled in this FMU ({_HERE})")
 
 
-class LuffHydraulics(TableSlave, Fmi2Slave):
+# in an FMU, one class per build, however often pythonfmu runs this file (bundle_guard.py)
+_METACLASS = _guard_module.ReusedSlaveClass if _GUARD is not None and _GUARD.in_fmu else type
+
+
+class LuffHydraulics(TableSlave, Fmi2Slave, metaclass=_METACLASS):
     """Luffing cylinder with proportional 4/3 valve, chamber pressure dynamics and load holding."""
 
     variable_table = TABLE

@@ -44,7 +44,11 @@ _START_PARAMETERS = [TABLE.value_reference(n) for n in ("slew.angle_start", "luf
                                                         "hoist.rope_length_start", "boom.length_start")]
 
 
-class TruckCrane(TableSlave, Fmi2Slave):
+# in an FMU, one class per build, however often pythonfmu runs this file (bundle_guard.py)
+_METACLASS = _guard_module.ReusedSlaveClass if _GUARD is not None and _GUARD.in_fmu else type
+
+
+class TruckCrane(TableSlave, Fmi2Slave, metaclass=_METACLASS):
     """18-coordinate truck-crane dynamics (Mijailovic), AD-16 parameters, drives, rope, supports."""
 
     variable_table = TABLE
