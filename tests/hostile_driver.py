@@ -12,6 +12,7 @@ crash names the case that crashed.  Every record carries the FMI status of each 
 from __future__ import annotations
 
 import json
+import ctypes
 import math
 import os
 import pickle
@@ -233,6 +234,15 @@ def parameter_consistency(host, name, value, h=0.01):
     emit(host.record(f"state:other_{name}", same=out == ref, read_back=read_back[0], value=value))
 
 
+def serialize_short(host):
+    """fmi2SerializeFMUstate into a buffer one byte shorter than the state."""
+    _, state = host.call("getFMUstate")
+    size = ctypes.c_size_t()
+    host.slave.fmi2SerializedFMUstateSize(host.slave.component, state, ctypes.byref(size))
+    buffer = ctypes.create_string_buffer(size.value)
+    return host.call("fmi2SerializeFMUstate", host.slave.component, state, buffer, size.value - 1)
+
+
 def lifecycle_cases(host):
     """Calls out of order, of the wrong type or with unknown references."""
     md = host.md
@@ -267,6 +277,7 @@ def lifecycle_cases(host):
         "exit_init_twice": lambda: host.call("exitInitializationMode"),
         "setup_after_init": lambda: host.call("setupExperiment", None, 0.0),
         "get_state_only": lambda: host.call("getFMUstate"),
+        "serialize_short_buffer": lambda: serialize_short(host),
     }
     for label, action in cases.items():
         host.call("reset")

@@ -12,6 +12,7 @@ from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from crane_fmi import shim_build
 from crane_fmi.builder import build_fmu
 from crane_fmi.variables import Variable, VariableTable, real_input, real_output
 
@@ -208,7 +209,16 @@ def test_cached_value_reference_lists_follow_every_change(probe_fmu):
     errors = [m for status, m in inst.messages if status == 3]
     assert any("k=20" in m for m in errors) and any("non-finite value for ['u']" in m for m in errors)
     assert s.getReal([u, k]) == [2.0, 20.0]
-    assert np.isnan(s.getReal([vr["n.offset"]])).all()  # an Integer through get_real
-    assert any("get_real with invalid value references" in m for _, m in inst.messages)
+    # an Integer through get_real: the C shim refuses it before pythonfmu (which cannot
+    # refuse it); an unshimmed build's slave answers NaN and logs it
+    if shim_build.compiler("linux64") is not None:
+        with pytest.raises(FMICallException) as refused:
+            s.getReal([vr["n.offset"]])
+        assert refused.value.status == 3
+        assert any(f"value reference {vr['n.offset']} (vr[0]) is not a Real variable" in m
+                   for _, m in inst.messages)
+    else:
+        assert np.isnan(s.getReal([vr["n.offset"]])).all()
+        assert any("get_real with invalid value references" in m for _, m in inst.messages)
     assert s.getReal([u]) == [2.0]                      # the valid list still served
     s.freeInstance()

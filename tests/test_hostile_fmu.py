@@ -105,12 +105,18 @@ def test_calls_out_of_order_or_of_the_wrong_kind_are_refused(hostile_fmus, name,
     refused = [r for c, r in by_case.items() if c.startswith("lifecycle:") and "after" in r
                and c != "lifecycle:get_state_only"]
     assert len(refused) >= 22
-    # String calls (the FMUs have none) are answered by the C shim: fmi2Error at once,
-    # the instance steps on; without the shim the slave refuses the next step
+    # String calls (the FMUs have none), value references that are not the FMU's of that
+    # type and a serialize buffer shorter than the state are answered by the C shim:
+    # fmi2Error at once, the instance steps on; without the shim the slave refuses the
+    # next step (pythonfmu itself copies a truncated state and answers OK)
     shimmed = shim_build.compiler("linux64") is not None
+    by_shim = ("_string", "unknown_vr", "huge_vr", "integer_of_real", "serialize_short")
+    assert sum(any(k in r["case"] for k in by_shim) for r in refused) == 11
     for r in refused:
-        if "_string" in r["case"] and shimmed:
+        if any(k in r["case"] for k in by_shim) and shimmed:
             assert r["worst"] == FMI_ERROR and r["errors"] and dict(r["statuses"])["doStep"] == FMI_OK, r
+        elif "serialize_short" in r["case"]:
+            continue
         else:
             assert r["worst"] == FMI_DISCARD and r["errors"], r  # refused, with the cause
         assert r["after"] == [FMI_OK, FMI_OK], r                 # still answers get and terminate

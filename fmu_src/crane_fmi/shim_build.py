@@ -135,8 +135,23 @@ def _run(cmd: list, platform: str) -> None:
         raise OSError(f"compiling the FMU's {platform} shim failed:\n{' '.join(cmd)}\n{res.stderr}")
 
 
-def compile_shim(platform: str, guid: str, target: Path, cc: str) -> None:
-    """Link the shim for ``platform`` with ``guid`` as its GUID into ``target``.
+def _identity_source(guid: str, value_references: Dict[str, List[int]]) -> str:
+    """The per-FMU C source linked into the shim: its GUID and, per type, the sorted
+    value references of its model description (the shim answers a reference that is
+    not among them with fmi2Error: pythonfmu cannot refuse it)."""
+    lines = [f"const char shim_guid[] = {_c_string(guid)};"]
+    for kind in ("Real", "Integer", "Boolean"):
+        refs = sorted(set(value_references.get(kind, ())))
+        body = ", ".join(str(r) for r in refs) or "0"
+        lines.append(f"const unsigned int shim_vr_{kind.lower()}[] = {{{body}}};")
+        lines.append(f"const unsigned long shim_n_vr_{kind.lower()} = {len(refs)};")
+    return "\n".join(lines) + "\n"
+
+
+def compile_shim(platform: str, guid: str, target: Path, cc: str,
+                 value_references: Dict[str, List[int]] | None = None) -> None:
+    """Link the shim for ``platform`` with ``guid`` as its GUID and the model
+    description's ``value_references`` (type name -> list) into ``target``.
 
     Raises
     ------
@@ -146,14 +161,21 @@ def compile_shim(platform: str, guid: str, target: Path, cc: str) -> None:
     with tempfile.TemporaryDirectory(prefix="crane_shim_") as tmp:
         obj = _shim_object(platform, cc, Path(tmp))
         source = Path(tmp) / "guid.c"
-        source.write_text(f"const char shim_guid[] = {_c_string(guid)};\n")
+        source.write_text(_identity_source(guid, value_references or {}))
         _run([cc, *CFLAGS, *_PLATFORM_FLAGS[platform], "-shared", "-s", str(source), str(obj),
               "-o", str(target), *_LIBS[platform]], platform)
 
 
-def _identity(model_description: bytes) -> tuple[str, str]:
+def _identity(model_description: bytes) -> tuple[str, str, Dict[str, List[int]]]:
     root = ET.fromstring(model_description)
-    return root.get("guid"), root.find("CoSimulation").get("modelIdentifier")
+    refs: Dict[str, List[int]] = {}
+    for var in root.iter("ScalarVariable"):
+        kind = next((child.tag for child in var if child.tag in ("Real", "Integer", "Boolean", "String",
+                                                                  "Enumeration")), None)
+        kind = "Integer" if kind == "Enumeration" else kind    # FMI 2.0: enumerations go through Integer calls
+        if kind is not None:
+            refs.setdefault(kind, []).append(int(var.get("valueReference")))
+    return root.get("guid"), root.find("CoSimulation").get("modelIdentifier"), refs
 
 
 def install_shim(entries: Dict[str, bytes], warn: Callable[[str], None] = lambda m: print(m, file=sys.stderr)
@@ -161,7 +183,7 @@ def install_shim(entries: Dict[str, bytes], warn: Callable[[str], None] = lambda
     """Shim the pythonfmu libraries among an FMU archive's ``entries`` (name -> bytes),
     in place; returns the platforms shimmed. A platform without its compiler keeps
     pythonfmu's library and ``warn`` gets one line saying so."""
-    guid, identifier = _identity(entries["modelDescription.xml"])
+    guid, identifier, refs = _identity(entries["modelDescription.xml"])
     done = []
     for platform, (suffix, inner) in INNER.items():
         name = f"binaries/{platform}/{identifier}{suffix}"
@@ -177,7 +199,7 @@ def install_shim(entries: Dict[str, bytes], warn: Callable[[str], None] = lambda
         with tempfile.TemporaryDirectory(prefix="crane_shim_") as tmp:
             target = Path(tmp) / f"{identifier}{suffix}"
             try:
-                compile_shim(platform, guid, target, cc)
+                compile_shim(platform, guid, target, cc, refs)
             except OSError as exc:          # as for the native kernel: a warning, not a failed build
                 warn(f"warning: {exc}\n{unshimmed}")
                 continue

@@ -43,6 +43,9 @@
 #include "shim_config.h"
 
 extern const char shim_guid[];      /* this FMU's, as in its modelDescription.xml */
+/* Its value references per type, sorted (linked in beside the GUID). */
+extern const unsigned int shim_vr_real[], shim_vr_integer[], shim_vr_boolean[];
+extern const unsigned long shim_n_vr_real, shim_n_vr_integer, shim_n_vr_boolean;
 
 /* ---- pythonfmu's functions, looked up once ------------------------------------ */
 #define POINTER(f) static __typeof__(f) *inner_##f;
@@ -409,20 +412,45 @@ PLAIN(fmi2Terminate)
 PLAIN(fmi2Reset)
 PLAIN(fmi2CancelStep)
 
+/* Is every reference one of this FMU's of that type? pythonfmu cannot refuse an unknown
+ * one (its getter answers NaN with fmi2OK), so it is refused here, never passed on. */
+static int unknown_reference(Shim *s, const char *fn, const char *kind, const unsigned int *known,
+                             unsigned long n_known, const fmi2ValueReference vr[], size_t nvr)
+{
+    for (size_t i = 0; i < nvr; i++) {
+        unsigned long lo = 0, hi = n_known;
+        while (lo < hi) {                   /* binary search: the list is sorted */
+            unsigned long mid = lo + (hi - lo) / 2;
+            if (known[mid] < vr[i])
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        if (lo == n_known || known[lo] != vr[i]) {
+            say(&s->cb, s->name, fmi2Error, "%s: refused: value reference %u (vr[%lu]) is not a %s "
+                "variable of this FMU (modelDescription.xml)", fn, (unsigned)vr[i], (unsigned long)i, kind);
+            return 1;
+        }
+    }
+    return 0;
+}
+
 /* Get/set of Real, Integer and Boolean values. */
-#define VALUES(f, type)                                                 \
+#define VALUES(f, type, kind, list)                                     \
     fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) \
     {                                                                   \
         SHIM(c, #f)                                                     \
         ARRAYS(#f)                                                      \
+        if (unknown_reference(s, #f, kind, shim_vr_##list, shim_n_vr_##list, vr, nvr)) \
+            return fmi2Error;                                           \
         return seen(s, inner_##f(s->inner, vr, nvr, value));            \
     }
-VALUES(fmi2GetReal, fmi2Real)
-VALUES(fmi2GetInteger, fmi2Integer)
-VALUES(fmi2GetBoolean, fmi2Boolean)
-VALUES(fmi2SetReal, const fmi2Real)
-VALUES(fmi2SetInteger, const fmi2Integer)
-VALUES(fmi2SetBoolean, const fmi2Boolean)
+VALUES(fmi2GetReal, fmi2Real, "Real", real)
+VALUES(fmi2GetInteger, fmi2Integer, "Integer", integer)
+VALUES(fmi2GetBoolean, fmi2Boolean, "Boolean", boolean)
+VALUES(fmi2SetReal, const fmi2Real, "Real", real)
+VALUES(fmi2SetInteger, const fmi2Integer, "Integer", integer)
+VALUES(fmi2SetBoolean, const fmi2Boolean, "Boolean", boolean)
 
 /* No String variables in these FMUs: answered here, never passed on. */
 static fmi2Status no_strings(Shim *s, const char *fn, const fmi2ValueReference vr[], size_t nvr)
@@ -552,6 +580,17 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
     SHIM(c, "fmi2SerializeFMUstate")
     NEED(state && (bytes || size == 0), "fmi2SerializeFMUstate", "FMUstate is NULL, or bytes with size > 0")
     KNOWN_STATE("fmi2SerializeFMUstate", state)
+    /* pythonfmu copies only what fits and answers fmi2OK: a short buffer would hold a
+     * truncated state */
+    size_t need = 0;
+    fmi2Status status = seen(s, inner_fmi2SerializedFMUstateSize(s->inner, st->inner, &need));
+    if (status > fmi2Warning)
+        return status;
+    if (size < need) {
+        say(&s->cb, s->name, fmi2Error, "fmi2SerializeFMUstate: refused: size %lu is smaller than the "
+            "state's %lu bytes (fmi2SerializedFMUstateSize)", (unsigned long)size, (unsigned long)need);
+        return fmi2Error;
+    }
     return seen(s, inner_fmi2SerializeFMUstate(s->inner, st->inner, bytes, size));
 }
 
