@@ -410,6 +410,31 @@ def test_get_real_serves_changing_value_reference_lists(md, unzipped):
     inst.free()
 
 
+_FRESH_START = (   # a host that instantiates, initializes and steps the FMU once
+    "import sys, os\n"
+    "from fmpy import read_model_description, extract\n"
+    "from fmpy.fmi2 import FMU2Slave\n"
+    "md = read_model_description(sys.argv[1])\n"
+    "s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName='a',\n"
+    "              modelIdentifier=md.coSimulation.modelIdentifier)\n"
+    "s.instantiate(); s.setupExperiment(startTime=0.0)\n"
+    "s.enterInitializationMode(); s.exitInitializationMode()\n"
+    "s.doStep(0.0, 0.01)\n")
+
+
+def _fresh_host(code: str, fmu, cwd):
+    """Run ``code`` with the FMU's path as argv[1] in a fresh interpreter that cannot
+    see the source tree (no PYTHONPATH); its completed process, checked for rc 0."""
+    import os
+    import subprocess
+    import sys
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True,
+                         cwd=cwd, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out
+
+
 def test_the_fmu_runs_its_bundled_packages(fmu, tmp_path):
     """In a fresh interpreter that cannot see the source tree, the FMU runs on the
     truck_crane it carries in its resources."""
@@ -420,12 +445,7 @@ def test_the_fmu_runs_its_bundled_packages(fmu, tmp_path):
         "fmpy.simulate_fmu(sys.argv[1], stop_time=0.02, output_interval=0.01, debug_logging=True,\n"
         "                  logger=lambda *a: msgs.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))\n"
         "print([m for m in msgs if 'truck_crane from' in m])\n")
-    import subprocess
-    import sys
-    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
-    out = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True,
-                         cwd=tmp_path, env=env, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
+    out = _fresh_host(code, fmu, tmp_path)
     assert "truck_crane from" in out.stdout and "fmu_src" not in out.stdout, out.stdout
 
 
@@ -433,23 +453,10 @@ def test_start_up_imports_no_scipy(fmu, tmp_path):
     """A fresh host that instantiates, initializes (static equilibrium, sub-step
     choice) and steps the FMU has not imported scipy: it costs more than the run."""
     code = (
-        "import sys, os\n"
-        "from fmpy import read_model_description, extract\n"
-        "from fmpy.fmi2 import FMU2Slave\n"
-        "md = read_model_description(sys.argv[1])\n"
-        "s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName='a',\n"
-        "              modelIdentifier=md.coSimulation.modelIdentifier)\n"
-        "s.instantiate(); s.setupExperiment(startTime=0.0)\n"
-        "s.enterInitializationMode(); s.exitInitializationMode()\n"
-        "s.doStep(0.0, 0.01)\n"
+        _FRESH_START +
         "print('modules:', sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'truck_crane'}))\n"
         "sys.stdout.flush(); os._exit(0)\n")
-    import subprocess
-    import sys
-    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
-    out = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True,
-                         cwd=tmp_path, env=env, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
+    out = _fresh_host(code, fmu, tmp_path)
     assert "modules: ['truck_crane']" in out.stdout, out.stdout
 
 
@@ -459,15 +466,7 @@ def test_start_up_skips_the_fmu_builder_and_the_toml_parser(fmu, tmp_path):
     bundled JSON cache of the parameter table), nor hashlib; and pythonfmu still works
     as a package afterwards: its own __init__ runs at the first use of another name."""
     code = (
-        "import sys, os\n"
-        "from fmpy import read_model_description, extract\n"
-        "from fmpy.fmi2 import FMU2Slave\n"
-        "md = read_model_description(sys.argv[1])\n"
-        "s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName='a',\n"
-        "              modelIdentifier=md.coSimulation.modelIdentifier)\n"
-        "s.instantiate(); s.setupExperiment(startTime=0.0)\n"
-        "s.enterInitializationMode(); s.exitInitializationMode()\n"
-        "s.doStep(0.0, 0.01)\n"
+        _FRESH_START +
         "print('loaded:', [m for m in ('pythonfmu.builder', 'tomllib', 'hashlib') if m in sys.modules])\n"
         "import pythonfmu\n"
         "from pythonfmu import FmuBuilder\n"
@@ -476,12 +475,7 @@ def test_start_up_skips_the_fmu_builder_and_the_toml_parser(fmu, tmp_path):
         "s.doStep(0.01, 0.01); s.terminate(); s.freeInstance()\n"
         "print('done')\n"
         "sys.stdout.flush(); os._exit(0)\n")
-    import subprocess
-    import sys
-    env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONPATH"}
-    out = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True,
-                         cwd=tmp_path, env=env, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
+    out = _fresh_host(code, fmu, tmp_path)
     assert "loaded: []" in out.stdout, out.stdout
     assert "package: 0.7.0 True FmuBuilder" in out.stdout and "done" in out.stdout, out.stdout
 
