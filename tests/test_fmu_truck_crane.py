@@ -480,6 +480,35 @@ def test_start_up_skips_the_fmu_builder_and_the_toml_parser(fmu, tmp_path):
     assert "package: 0.7.0 True FmuBuilder" in out.stdout and "done" in out.stdout, out.stdout
 
 
+def test_without_its_native_library_the_fmu_runs_on_the_python_kernels(fmu, tmp_path):
+    """A host whose platform library is missing from the extraction (the FMU carries no
+    C sources to build one): the Python kernels, and the outputs of the native run. Two
+    processes: one process keeps the library it loaded for later extractions."""
+    code = (
+        "import glob, os, sys, fmpy, numpy as np\n"
+        "d = fmpy.extract(sys.argv[1])\n"
+        "drop = os.path.basename(os.getcwd()) == 'drop'\n"
+        "libs = glob.glob(os.path.join(d, 'resources', 'truck_crane', '_native', 'libcrane_eom-*'))\n"
+        "for lib in libs if drop else ():\n"
+        "    os.unlink(lib)\n"
+        "msgs = []\n"
+        "res = fmpy.simulate_fmu(d, stop_time=0.1, output_interval=0.01, debug_logging=True,\n"
+        "    logger=lambda *a: msgs.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))\n"
+        "print('libraries:', len(libs), 'kernel:', [m.split(', ')[1] for m in msgs if 'initialized at' in m])\n"
+        "np.save('out.npy', np.array([list(r) for r in res], dtype=float))\n"
+        "sys.stdout.flush(); os._exit(0)\n")
+    runs = {}
+    for case in ("keep", "drop"):
+        (tmp_path / case).mkdir()
+        out = _fresh_host(code, fmu, tmp_path / case)
+        runs[case] = (out.stdout, np.load(tmp_path / case / "out.npy"))
+    assert "kernel: ['native kernel']" in runs["keep"][0], runs["keep"][0]
+    assert "kernel: ['python kernel']" in runs["drop"][0] and "libraries: 0" not in runs["drop"][0], runs["drop"][0]
+    native, python = runs["keep"][1], runs["drop"][1]
+    assert native.shape == python.shape and len(native) == 11
+    np.testing.assert_allclose(python, native, rtol=1e-8, atol=1e-9)
+
+
 def test_fmu_bundles_the_win64_kernel_beside_the_linux_one(fmu):
     """Both libraries of the current sources in resources/truck_crane/_native/: the
     loader takes the one named for the host's platform (tests/test_native_win64.py)."""

@@ -48,12 +48,17 @@ def load_slave_class(slave_script: PathLike) -> type:
 
 
 #: Parts of the project packages that only build FMUs, kernels or docs (and import
-#: build-time dependencies: sympy, lxml, pythonfmu's builder): never run inside an FMU,
-#: so not bundled. Fewer files also make each host's extract and clean-up of the FMU
-#: quicker (every simulate_fmu call unzips it and deletes it again).
+#: build-time dependencies: sympy, lxml, pythonfmu's builder), or serve the Python API
+#: (scenarios, calibration): never run inside an FMU, so not bundled. Fewer files also
+#: make each host's extract and clean-up of the FMU quicker (every simulate_fmu call
+#: unzips it and deletes it again). The native kernel's C sources stay out too: the FMU
+#: carries its libraries and the hash they were built from (truck_crane.native_build).
 BUILD_ONLY = ("truck_crane/derivation", "crane_fmi/builder.py", "crane_fmi/model_description.py",
               "crane_fmi/ecos_command.py", "crane_fmi/slaves", "crane_fmi/tables/truck_crane_docs.py",
-              "crane_fmi/shim_build.py", "crane_fmi/shim_src")
+              "crane_fmi/tables/helper_docs.py", "crane_fmi/shim_build.py", "crane_fmi/shim_src",
+              "truck_crane/generated/crane_eom.c", "truck_crane/native_src", "truck_crane/api.py",
+              "truck_crane/calibration.py", "truck_crane/load_modes.py", "truck_crane/scenarios.py",
+              "truck_crane/stability.py")
 
 
 def _ignore_for(package: Path):
@@ -223,7 +228,9 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
         default_experiment={"startTime": start, "stopTime": stop, "stepSize": step})
     install_shim(entries)       # the C shim in front of pythonfmu's library, GUID compiled in
     tmp_path = fmu_path.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp_path, "w", zipfile.ZIP_DEFLATED) as zf:
+    # stored, not deflated: fmpy unzips the whole FMU at every simulate_fmu call, and
+    # inflating 2.4 MB took 15 of its 23 ms (the file is 2.4 MB instead of 0.9)
+    with zipfile.ZipFile(tmp_path, "w", zipfile.ZIP_STORED) as zf:
         for name in sorted(entries):
             zf.writestr(name, entries[name])
     tmp_path.replace(fmu_path)

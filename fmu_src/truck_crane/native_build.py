@@ -52,6 +52,9 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c",
            PACKAGE_DIR / "native_src" / "crane_mass.c", PACKAGE_DIR / "native_src" / "crane_outputs.c")
 HEADERS = (PACKAGE_DIR / "native_src" / "crane_step.h",)
+#: beside the libraries: the hash of the sources they were built from (written with
+#: the layout file; read where the sources are not, as inside an FMU)
+HASH_FILE = "source_hash.txt"
 CFLAGS = ("-O3", "-fPIC", "-shared", "-std=c99", "-ffp-contract=off", "-fno-fast-math")
 LIBS = ("-lm",)
 #: the win64 cross-compiler (Debian: gcc-mingw-w64-x86-64) and its platform tag
@@ -85,6 +88,14 @@ def source_hash() -> str:
     except OSError:
         # an FMU's extraction folder deleted under a module that a later extraction of
         # the same build reuses (crane_fmi's slaves): the sources this copy loaded
+        if _last_source_hash:
+            return _last_source_hash
+        # an FMU carries the libraries and the hash they were built from, not the C
+        # sources (crane_fmi.builder): fewer files for every host to extract
+        try:
+            _last_source_hash = (PACKAGE_DIR / "_native" / HASH_FILE).read_text().strip()
+        except OSError:
+            _last_source_hash = ""
         if _last_source_hash:
             return _last_source_hash
         raise
@@ -270,6 +281,12 @@ def kernel_layout() -> tuple[list[str], dict[str, list[tuple[str, int]]]]:
 
 
 def _write_layout(directory: Path) -> None:
+    recorded = directory / HASH_FILE
+    if not recorded.is_file() or recorded.read_text().strip() != source_hash():
+        fd, tmp = tempfile.mkstemp(prefix=".hash-", suffix=".txt", dir=directory)
+        with os.fdopen(fd, "w") as f:
+            f.write(source_hash() + "\n")
+        os.replace(tmp, recorded)
     target = _layout_file(directory)
     if target.is_file():
         return
@@ -329,6 +346,9 @@ def load_library() -> ctypes.CDLL:
         if os.environ.get("TRUCK_CRANE_NATIVE_BUILD", "1") == "0":
             raise OSError(f"no {library_name()} and building on first use is disabled "
                           "(TRUCK_CRANE_NATIVE_BUILD=0)")
+        if not SOURCES[0].is_file():
+            raise OSError(f"no {library_name()} and no C sources to build it from (an FMU "
+                          "carries the libraries of its platforms only)")
         log.warning("building the native crane kernel for this platform (about a minute, once)")
         path = build_native()
     return ctypes.CDLL(str(path))
