@@ -7,13 +7,11 @@ listed here, so the model description always declares every unit it uses.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Dict
+from typing import Dict, NamedTuple
 
 
-@dataclass(frozen=True)
-class UnitDefinition:
-    """One SI unit as FMI 2.0 declares it.
+class UnitDefinition(NamedTuple):      # not a dataclass: quicker to import in an FMU
+    """One SI unit as FMI 2.0 declares it (immutable).
 
     Parameters
     ----------
@@ -27,7 +25,7 @@ class UnitDefinition:
 
     name: str
     quantity: str
-    exponents: Dict[str, int] = field(default_factory=dict)
+    exponents: Dict[str, int]
 
 
 def _unit(name: str, quantity: str, **exponents: int) -> UnitDefinition:

@@ -7,8 +7,7 @@ The value reference of a variable is its position in the table.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Iterable, Iterator, Optional, Sequence, Tuple, Union
+from typing import Iterable, Iterator, NamedTuple, Optional, Sequence, Tuple, Union
 
 from .units import unit_definition
 
@@ -17,9 +16,22 @@ VARIABILITIES = ("fixed", "tunable", "discrete", "continuous")
 TYPES = ("Real", "Integer", "Boolean")
 
 
-@dataclass(frozen=True)
-class Variable:
-    """One scalar FMU variable.
+class _VariableFields(NamedTuple):
+    name: str
+    causality: str
+    type: str = "Real"
+    unit: Optional[str] = "1"
+    description: str = ""
+    start: Union[float, int, bool] = 0.0
+    variability: Optional[str] = None
+    min: Optional[float] = None
+    max: Optional[float] = None
+    depends_on: Union[str, Tuple[str, ...]] = "all"
+
+
+class Variable(_VariableFields):
+    """One scalar FMU variable (immutable: a NamedTuple, not a dataclass, which would
+    cost a fresh FMU process some 3 ms of its start-up to import and build).
 
     Parameters
     ----------
@@ -45,45 +57,34 @@ class Variable:
         ``"all"`` for every input).
     """
 
-    name: str
-    causality: str
-    type: str = "Real"
-    unit: Optional[str] = "1"
-    description: str = ""
-    start: Union[float, int, bool] = 0.0
-    variability: Optional[str] = None
-    min: Optional[float] = None
-    max: Optional[float] = None
-    depends_on: Union[str, Tuple[str, ...]] = "all"
+    __slots__ = ()
 
-    def __post_init__(self):
-        if self.causality not in CAUSALITIES:
-            raise ValueError(f"{self.name}: causality {self.causality!r} not in {CAUSALITIES}")
-        if self.type not in TYPES:
-            raise ValueError(f"{self.name}: type {self.type!r} not in {TYPES}")
-        if not self.description:
-            raise ValueError(f"{self.name}: a description is required")
-        if self.type == "Real":
-            unit_definition(self.unit)  # raises for unknown units
-        elif self.unit not in (None, "1"):
-            raise ValueError(f"{self.name}: only Real variables carry a unit")
-        if self.variability is None:
-            object.__setattr__(self, "variability", self._default_variability())
-        if self.variability not in VARIABILITIES:
-            raise ValueError(f"{self.name}: variability {self.variability!r} not in {VARIABILITIES}")
-        if self.type != "Real" and self.variability == "continuous":
-            raise ValueError(f"{self.name}: only Real variables can be continuous")
-        if self.min is not None and self.max is not None and self.min > self.max:
-            raise ValueError(f"{self.name}: min {self.min} > max {self.max}")
-        if not isinstance(self.depends_on, str):
-            object.__setattr__(self, "depends_on", tuple(self.depends_on))
-        elif self.depends_on != "all":
-            raise ValueError(f"{self.name}: depends_on must be 'all' or a sequence of input names")
-
-    def _default_variability(self) -> str:
-        if self.causality == "parameter":
-            return "fixed"
-        return "continuous" if self.type == "Real" else "discrete"
+    def __new__(cls, name, causality, type="Real", unit="1", description="", start=0.0,
+                variability=None, min=None, max=None, depends_on="all"):
+        if causality not in CAUSALITIES:
+            raise ValueError(f"{name}: causality {causality!r} not in {CAUSALITIES}")
+        if type not in TYPES:
+            raise ValueError(f"{name}: type {type!r} not in {TYPES}")
+        if not description:
+            raise ValueError(f"{name}: a description is required")
+        if type == "Real":
+            unit_definition(unit)  # raises for unknown units
+        elif unit not in (None, "1"):
+            raise ValueError(f"{name}: only Real variables carry a unit")
+        if variability is None:
+            variability = _default_variability(causality, type)
+        if variability not in VARIABILITIES:
+            raise ValueError(f"{name}: variability {variability!r} not in {VARIABILITIES}")
+        if type != "Real" and variability == "continuous":
+            raise ValueError(f"{name}: only Real variables can be continuous")
+        if min is not None and max is not None and min > max:
+            raise ValueError(f"{name}: min {min} > max {max}")
+        if not isinstance(depends_on, str):
+            depends_on = tuple(depends_on)
+        elif depends_on != "all":
+            raise ValueError(f"{name}: depends_on must be 'all' or a sequence of input names")
+        return super().__new__(cls, name, causality, type, unit, description, start, variability,
+                               min, max, depends_on)
 
     def in_range(self, value: float) -> bool:
         """True if ``value`` lies within ``[min, max]`` (bounds that are set)."""
@@ -92,6 +93,12 @@ class Variable:
         if self.max is not None and value > self.max:
             return False
         return True
+
+
+def _default_variability(causality: str, type: str) -> str:
+    if causality == "parameter":
+        return "fixed"
+    return "continuous" if type == "Real" else "discrete"
 
 
 def real_input(name, unit, description, start=0.0, **kw) -> Variable:

@@ -5,11 +5,12 @@ Python module is the reference and the portable fallback.
 """
 from __future__ import annotations
 
-import logging
 import os
 import types
 
-log = logging.getLogger(__name__)
+from .loggers import LazyLogger
+
+log = LazyLogger(__name__)     # logging: imported at the first message
 
 
 def load_kernels(backend: str = "auto"):

@@ -9,7 +9,7 @@ unilateral and drive forces from :mod:`truck_crane.forces`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -85,8 +85,7 @@ def upper_moment_matrix(v: dict) -> np.ndarray:
     return W
 
 
-@dataclass
-class Drives:
+class Drives(NamedTuple):       # not a dataclass: importing dataclasses slows an FMU's start-up
     """Which coordinates are prescribed (kinematic) this run."""
     kinematic: np.ndarray       # indices into q
     free: np.ndarray

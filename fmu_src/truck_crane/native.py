@@ -63,7 +63,6 @@ compile flags): :mod:`truck_crane.native_build`.
 from __future__ import annotations
 
 import ctypes
-import logging
 import math
 import sys
 import threading
@@ -72,9 +71,10 @@ import types
 import numpy as np
 
 from . import native_build
+from .loggers import LazyLogger
 from .native_build import build_native, library_path   # noqa: F401  (public API)
 
-log = logging.getLogger(__name__)
+log = LazyLogger(__name__)     # logging: imported at the first message
 
 __all__ = ["build_native", "load_native", "library_path", "NativeStepper"]
 

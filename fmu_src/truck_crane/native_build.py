@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import ctypes
 import json
-import logging
 import os
 import re
 import shutil
@@ -42,7 +41,9 @@ import tempfile
 import zlib
 from pathlib import Path
 
-log = logging.getLogger(__name__)
+from .loggers import LazyLogger
+
+log = LazyLogger(__name__)     # logging: imported at the first message
 
 __all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64", "c_compiler",
            "mingw_compiler", "library_path",
@@ -351,4 +352,9 @@ def load_library() -> ctypes.CDLL:
                           "carries the libraries of its platforms only)")
         log.warning("building the native crane kernel for this platform (about a minute, once)")
         path = build_native()
+    elif SOURCES[0].is_file():
+        try:    # a library built before the hash file existed: record it for the FMUs
+            _write_layout(path.parent)
+        except OSError:
+            pass
     return ctypes.CDLL(str(path))

@@ -15,16 +15,16 @@ import json
 import math
 import os
 import zlib
-from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, NamedTuple
 
 __all__ = ["Parameter", "PARAMETERS", "ParameterError", "default_parameters",
            "resolve_parameters", "total_mass"]
 
 
-@dataclass(frozen=True)
-class Parameter:
-    """One physical or numerical parameter of the crane model."""
+class Parameter(NamedTuple):
+    """One physical or numerical parameter of the crane model (immutable; a NamedTuple,
+    not a dataclass: importing dataclasses and building the class cost a fresh FMU
+    process about 3 ms of its start-up)."""
 
     name: str
     value: float

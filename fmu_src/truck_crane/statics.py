@@ -9,14 +9,13 @@ side (near the tipping load, where the standing equilibrium is wanted).
 """
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 
+from .loggers import LazyLogger
 from .model import ELASTIC, FORCE, I_LU, N_Q, N_X, CraneModel
 from .parameters import ParameterError
 
-log = logging.getLogger(__name__)
+log = LazyLogger(__name__)     # logging: imported at the first message
 
 ELASTIC_COORDS = [0, 1, 2, 3, 4, 5, 6, 7, 8, 14]
 #: an equilibrium is accepted when every force residual is below this share of the weight

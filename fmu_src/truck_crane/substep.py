@@ -21,16 +21,16 @@ sub-step.
 """
 from __future__ import annotations
 
-import logging
 import math
 
 import numpy as np
 
 from .forces import rope_stiffness
 from .linearize import first_order_matrix, rk4_step_limits
+from .loggers import LazyLogger
 from .model import ELASTIC, ROPE_MIN, CraneModel
 
-log = logging.getLogger(__name__)
+log = LazyLogger(__name__)     # logging: imported at the first message
 
 STABILITY_MARGIN = 0.8   # at 80 % of RK4's stability limit: room for contact changes
 # h |lambda| of the modes a run excites hard (report, section 4): the rope and contact
