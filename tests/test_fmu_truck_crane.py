@@ -463,11 +463,13 @@ def test_start_up_imports_no_scipy(fmu, tmp_path):
 def test_start_up_skips_the_fmu_builder_and_the_toml_parser(fmu, tmp_path):
     """A fresh host's instantiation imports neither pythonfmu's FMU builder (the slaves
     import pythonfmu's slave modules without its package __init__), nor tomllib (the
-    bundled JSON cache of the parameter table), nor hashlib; and pythonfmu still works
+    bundled JSON cache of the parameter table), nor hashlib, logging (truck_crane's
+    loggers are made at their first message) or dataclasses; and pythonfmu still works
     as a package afterwards: its own __init__ runs at the first use of another name."""
     code = (
         _FRESH_START +
-        "print('loaded:', [m for m in ('pythonfmu.builder', 'tomllib', 'hashlib') if m in sys.modules])\n"
+        "print('loaded:', [m for m in ('pythonfmu.builder', 'tomllib', 'hashlib', 'logging', 'dataclasses')\n"
+        "                  if m in sys.modules])\n"
         "import pythonfmu\n"
         "from pythonfmu import FmuBuilder\n"
         "base = sys.modules['pythonfmu.fmi2slave'].Fmi2Slave\n"

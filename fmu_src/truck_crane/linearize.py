@@ -123,26 +123,31 @@ def rk4_step_limits(eigenvalues) -> np.ndarray:
     if not nz.any():
         return out
     ray = lam[nz] / mag[nz]
+    # the crossing depends on the ray's direction only, and both sides of the test are
+    # symmetric about the real axis (to the bit: real coefficients): one search per
+    # direction, shared by a conjugate pair and by the real eigenvalues of one sign
+    rays, back = np.unique(ray.real + 1j * np.abs(ray.imag), return_inverse=True)
 
     def outside(t, ray):
         z = t * ray
         return np.abs(rk4_amplification(z)) > np.maximum(1.0, np.abs(np.exp(z))) + 1e-12
 
     t = np.linspace(0.01, 4.0, 400)
-    bad = outside(t[None, :], ray[:, None])
+    bad = outside(t[None, :], rays[:, None])
     limiting = bad.any(axis=1)
     if not limiting.any():
         return out
     first = np.argmax(bad[limiting], axis=1)
     hi = t[first]
     lo = np.where(first > 0, t[np.maximum(first - 1, 0)], 0.0)
-    r = ray[limiting]
+    r = rays[limiting]
     for _ in range(40):
         mid = 0.5 * (lo + hi)
         o = outside(mid, r)
         hi, lo = np.where(o, mid, hi), np.where(o, lo, mid)
-    idx = np.flatnonzero(nz)[limiting]
-    out[idx] = lo / mag[idx]
+    crossing = np.full(rays.shape, math.inf)
+    crossing[limiting] = lo
+    out[nz] = crossing[back.ravel()] / mag[nz]
     return out
 
 

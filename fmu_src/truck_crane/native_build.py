@@ -232,7 +232,8 @@ def _flags(tag: str) -> tuple:
 
 
 # ---- kernel metadata from the generated source --------------------------------------
-_SIG = re.compile(r"^void crane_(\w+)\(([^)]*)\)\s*$", re.M)
+#: a kernel's signature in the generated C (compiled where used: not on an FMU's start-up)
+_SIG = r"^void crane_(\w+)\(([^)]*)\)\s*$"
 
 
 def parse_kernel_layout(src: str) -> tuple[list[str], dict[str, list[tuple[str, int]]]]:
@@ -244,7 +245,7 @@ def parse_kernel_layout(src: str) -> tuple[list[str], dict[str, list[tuple[str, 
     """
     layout = {}
     p_names = None
-    bodies = _SIG.split(src)[1:]
+    bodies = re.split(_SIG, src, flags=re.M)[1:]
     for name, args, body in zip(bodies[0::3], bodies[1::3], bodies[2::3]):
         body = body.split("\n}\n", 1)[0]
         outs = [a.split("*")[1].strip() for a in args.split(",") if not a.strip().startswith("const")]
