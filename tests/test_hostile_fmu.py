@@ -273,10 +273,11 @@ def test_the_shim_compiles_without_warnings(platform, tmp_path):
     if cc is None:
         pytest.skip(f"no compiler for {platform}")
     (tmp_path / "shim_config.h").write_text('#define SHIM_LIBPYTHON "x"\n#define SHIM_LIBPYTHON_SONAME "y"\n')
-    res = subprocess.run([cc, *shim_build.CFLAGS, *shim_build._PLATFORM_FLAGS[platform], "-Werror", "-c",
-                          "-I", str(tmp_path), "-I", str(shim_build.SHIM_SRC), str(shim_build.SHIM_SRC / "fmi2_shim.c"),
-                          "-o", str(tmp_path / "shim.o")], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
+    for source in shim_build._SOURCES[platform]:
+        res = subprocess.run([cc, *shim_build.CFLAGS, *shim_build._PLATFORM_FLAGS[platform], "-Werror", "-c",
+                              "-I", str(tmp_path), "-I", str(shim_build.SHIM_SRC), str(shim_build.SHIM_SRC / source),
+                              "-o", str(tmp_path / "shim.o")], capture_output=True, text=True)
+        assert res.returncode == 0, (source, res.stderr)
 
 
 @pytest.mark.parametrize("found", [None, "false"])

@@ -40,7 +40,9 @@ INNER = {"linux64": (".so", "libpythonfmu-export.so"), "win64": (".dll", "python
 CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra")    # the suite also compiles it with -Werror
 _PLATFORM_FLAGS = {"linux64": ("-fPIC", "-fvisibility=hidden", "-pthread"),
                    "win64": ("-static-libgcc",)}       # no libgcc DLL to ship beside it
-_LIBS = {"linux64": ("-ldl",), "win64": ()}
+_LIBS = {"linux64": ("-ldl", "-lm"), "win64": ()}
+#: C sources per platform: the fast path (steps without Python) is Linux only
+_SOURCES = {"linux64": ("fmi2_shim.c", "fast_path.c"), "win64": ("fmi2_shim.c",)}
 
 
 def compiler(platform: str) -> str | None:
@@ -97,10 +99,15 @@ def _cache_dir() -> Path:
     return Path(base) / "crane_fmi"
 
 
-def _shim_object(platform: str, cc: str, tmp: Path) -> Path:
-    """The shim's object file for ``platform``, compiled once per source, flags,
-    compiler and libpython and kept in the user cache (``tmp`` if that is not
-    writable): the FMU's GUID is linked in separately."""
+def _shim_objects(platform: str, cc: str, tmp: Path) -> List[Path]:
+    """The shim's object files for ``platform`` (:data:`_SOURCES`)."""
+    return [_shim_object(platform, cc, tmp, source) for source in _SOURCES[platform]]
+
+
+def _shim_object(platform: str, cc: str, tmp: Path, source: str) -> Path:
+    """The object file of shim source ``source`` for ``platform``, compiled once per
+    sources, flags, compiler and libpython and kept in the user cache (``tmp`` if that
+    is not writable): the FMU's GUID is linked in separately."""
     import hashlib
     path, soname = libpython_names()
     config = f"#define SHIM_LIBPYTHON {_c_string(path)}\n#define SHIM_LIBPYTHON_SONAME {_c_string(soname)}\n"
@@ -108,7 +115,7 @@ def _shim_object(platform: str, cc: str, tmp: Path) -> Path:
     h = hashlib.sha256("\0".join([config, cc, *flags]).encode())
     for src in sorted(SHIM_SRC.glob("*.[ch]")):
         h.update(src.read_bytes())
-    name = f"fmi2_shim-{platform}-{h.hexdigest()[:16]}.o"
+    name = f"{Path(source).stem}-{platform}-{h.hexdigest()[:16]}.o"
     for directory in (_cache_dir(), tmp):
         obj = directory / name
         if obj.is_file():
@@ -120,7 +127,7 @@ def _shim_object(platform: str, cc: str, tmp: Path) -> Path:
             continue
         try:
             (work / "shim_config.h").write_text(config)
-            _run([cc, *flags, "-c", "-I", str(work), "-I", str(SHIM_SRC), str(SHIM_SRC / "fmi2_shim.c"),
+            _run([cc, *flags, "-c", "-I", str(work), "-I", str(SHIM_SRC), str(SHIM_SRC / source),
                   "-o", str(work / name)], platform)
             os.replace(work / name, obj)    # atomic: a parallel build never sees half a file
         finally:
@@ -159,10 +166,10 @@ def compile_shim(platform: str, guid: str, target: Path, cc: str,
         The compiler failed (its message included).
     """
     with tempfile.TemporaryDirectory(prefix="crane_shim_") as tmp:
-        obj = _shim_object(platform, cc, Path(tmp))
+        objects = _shim_objects(platform, cc, Path(tmp))
         source = Path(tmp) / "guid.c"
         source.write_text(_identity_source(guid, value_references or {}))
-        _run([cc, *CFLAGS, *_PLATFORM_FLAGS[platform], "-shared", "-s", str(source), str(obj),
+        _run([cc, *CFLAGS, *_PLATFORM_FLAGS[platform], "-shared", "-s", str(source), *map(str, objects),
               "-o", str(target), *_LIBS[platform]], platform)
 
 

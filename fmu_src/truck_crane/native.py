@@ -493,6 +493,14 @@ class NativeStepper:
         cp, px, pu = self._bufs
         return self._advance(cp, px, pu, h, sub_step, tipped, self._p_out, self._p_info)
 
+    def c_binding(self) -> dict:
+        """Addresses for C code that calls ``crane_advance`` on this stepper's buffers
+        itself, as :meth:`advance` does (valid while the stepper lives): ``model``,
+        ``x``, ``u``, ``out``, ``info`` (and ``info_size``), ``advance`` (the function)."""
+        return dict(model=self._cp, x=_ptr(self.x), u=_ptr(self.u), out=self._p_out, info=self._p_info,
+                    info_size=ctypes.sizeof(self.info),
+                    advance=ctypes.cast(self._advance, ctypes.c_void_p).value)
+
     def fill_outputs(self, tipped: bool) -> bool:
         """Outputs at ``self.x``, ``self.u`` into ``self.out``; True if all are finite."""
         cp, px, pu = self._bufs

@@ -240,6 +240,29 @@ class CraneSimulator:
             self.inputs = st.u
         return st
 
+    # ---- steps run by C code on the native buffers (the FMU's shim) -----------------
+    def native_step_binding(self) -> dict | None:
+        """What C code needs to run the next steps as :meth:`step` would, on the native
+        stepper's buffers, or None if the next step needs Python (no native stepper, a
+        stop held, outputs not current). C may run a step alone only if it does not
+        leave ``damping_box``, does not reach a stop of ``stops`` and the native step
+        succeeds with finite outputs; afterwards :meth:`resume_after_native_steps`."""
+        st = self._stepper
+        if st is None or self.at_stop or self._out is not st.out or not self._out_finite:
+            return None
+        self._bind_native()
+        return dict(st.c_binding(), nx=N_X, sub_step=self.sub_step, tipped=self.tipped, t=self.t,
+                    damping_box=self._damping_box, stops=tuple(self._stops))
+
+    def resume_after_native_steps(self, t: float, tipped: bool) -> None:
+        """Take over after C code ran steps on the binding's buffers (state, inputs and
+        outputs are there already): the time and the tipping latch it moved."""
+        self.t = float(t)
+        self.tipped = bool(tipped)
+        self._out = self._stepper.out
+        self._out_finite = True
+        self.stop_event = ""
+
     def _build_damping(self, x) -> None:
         """Structural damping per mode (truck_crane.modal_damping) from the modes at the
         configuration of x (its rates taken as zero), in place: the native stepper reads

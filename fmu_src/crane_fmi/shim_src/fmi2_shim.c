@@ -39,6 +39,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fast_path.h"
 #include "fmi2_shim.h"
 #include "shim_config.h"
 
@@ -158,6 +159,7 @@ typedef struct {
     int fatal;                      /* pythonfmu answered fmi2Fatal once */
     State **states;                 /* the states handed out for this instance, not yet freed */
     size_t n_states, cap_states;
+    FastPath fast;                  /* TruckCrane's steps in C (fast_path.c) */
 } Shim;
 
 /* The instances this library created and has not freed: a pointer is looked up here
@@ -282,8 +284,10 @@ static fmi2Status usable(Shim *s, const char *fn)
 
 static fmi2Status seen(Shim *s, fmi2Status status)
 {
-    if (status == fmi2Fatal)
+    if (status == fmi2Fatal) {
         s->fatal = 1;
+        fast_drop(&s->fast);        /* pythonfmu released the slave the spec belongs to */
+    }
     return status;
 }
 
@@ -293,13 +297,19 @@ static fmi2Status refuse(Shim *s, const char *fn, const char *why)
     return fmi2Error;
 }
 
-#define SHIM(c, fn)                         \
+/* A usable instance s, or return. SHIM also hands the fast path's scalars back to
+ * Python and drops it: the call goes to Python. SHIM_FAST leaves that to the call (it
+ * may be answered in C). */
+#define SHIM_FAST(c, fn)                    \
     Shim *s = (Shim *)(c);                  \
     {                                       \
         fmi2Status u_ = usable(s, fn);      \
         if (u_ != fmi2OK)                   \
             return u_;                      \
     }
+#define SHIM(c, fn)                         \
+    SHIM_FAST(c, fn)                        \
+    fast_release(&s->fast);
 #define NEED(ok, fn, why)                   \
     if (!(ok))                              \
         return refuse(s, fn, why);
@@ -379,6 +389,7 @@ void fmi2FreeInstance(fmi2Component c)
         free(s->states[i]);
     }
     free(s->states);
+    fast_drop(&s->fast);            /* the slave goes: nothing to hand back */
     inner_fmi2FreeInstance(s->inner);
     free(s);
 }
@@ -407,10 +418,25 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
         return seen(s, inner_##f(s->inner));  \
     }
 PLAIN(fmi2EnterInitializationMode)
-PLAIN(fmi2ExitInitializationMode)
 PLAIN(fmi2Terminate)
-PLAIN(fmi2Reset)
 PLAIN(fmi2CancelStep)
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    SHIM(c, "fmi2ExitInitializationMode")
+    fast_enter(&s->fast);           /* the slave attaches the fast path when it can */
+    fmi2Status status = inner_fmi2ExitInitializationMode(s->inner);
+    fast_leave();
+    return seen(s, status);
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    SHIM_FAST(c, "fmi2Reset")
+    fast_drop(&s->fast);            /* pythonfmu makes a new slave: nothing to hand back */
+    s->fast.last_time_valid = 0;
+    return seen(s, inner_fmi2Reset(s->inner));
+}
 
 /* Is every reference one of this FMU's of that type? pythonfmu cannot refuse an unknown
  * one (its getter answers NaN with fmi2OK), so it is refused here, never passed on. */
@@ -445,10 +471,23 @@ static int unknown_reference(Shim *s, const char *fn, const char *kind, const un
             return fmi2Error;                                           \
         return seen(s, inner_##f(s->inner, vr, nvr, value));            \
     }
-VALUES(fmi2GetReal, fmi2Real, "Real", real)
+/* The same, first offered to the fast path (answered in C while it is attached). */
+#define FAST_VALUES(f, type, kind, list, answer)                          \
+    fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) \
+    {                                                                   \
+        SHIM_FAST(c, #f)                                                \
+        ARRAYS(#f)                                                      \
+        if (unknown_reference(s, #f, kind, shim_vr_##list, shim_n_vr_##list, vr, nvr)) \
+            return fmi2Error;                                           \
+        if (answer(&s->fast, vr, nvr, value))                           \
+            return fmi2OK;                                              \
+        fast_release(&s->fast);                                         \
+        return seen(s, inner_##f(s->inner, vr, nvr, value));            \
+    }
+FAST_VALUES(fmi2GetReal, fmi2Real, "Real", real, fast_get_real)
+FAST_VALUES(fmi2GetBoolean, fmi2Boolean, "Boolean", boolean, fast_get_boolean)
+FAST_VALUES(fmi2SetReal, const fmi2Real, "Real", real, fast_set_real)
 VALUES(fmi2GetInteger, fmi2Integer, "Integer", integer)
-VALUES(fmi2GetBoolean, fmi2Boolean, "Boolean", boolean)
-VALUES(fmi2SetReal, const fmi2Real, "Real", real)
 VALUES(fmi2SetInteger, const fmi2Integer, "Integer", integer)
 VALUES(fmi2SetBoolean, const fmi2Boolean, "Boolean", boolean)
 
@@ -640,20 +679,40 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    SHIM(c, "fmi2DoStep")
-    return seen(s, inner_fmi2DoStep(s->inner, t, h, noSetFMUStatePriorToCurrentPoint));
+    SHIM_FAST(c, "fmi2DoStep")
+    if (fast_do_step(&s->fast, t, h))
+        return fmi2OK;
+    fast_release(&s->fast);
+    s->fast.last_time_valid = 0;    /* pythonfmu's lastSuccessfulTime is current again */
+    fast_enter(&s->fast);           /* the slave attaches again after a step it completed */
+    fmi2Status status = inner_fmi2DoStep(s->inner, t, h, noSetFMUStatePriorToCurrentPoint);
+    fast_leave();
+    return seen(s, status);
 }
 
-/* Status inquiries: the value pointer is written by pythonfmu. */
+/* Status inquiries: the value pointer is written by pythonfmu, in its C++ (0.7.0's
+ * fmi2.cpp, from its own bookkeeping: the slave is not asked), so the fast path stays. */
 #define STATUS(f, type)                                                    \
     fmi2Status f(fmi2Component c, const fmi2StatusKind kind, type *value)  \
     {                                                                      \
-        SHIM(c, #f)                                                        \
+        SHIM_FAST(c, #f)                                                   \
         NEED(value, #f, "value is NULL")                                   \
         return seen(s, inner_##f(s->inner, kind, value));                  \
     }
 STATUS(fmi2GetStatus, fmi2Status)
-STATUS(fmi2GetRealStatus, fmi2Real)
+
+/* pythonfmu's fmi2LastSuccessfulTime does not know the steps run in C: answered here
+ * after those */
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value)
+{
+    SHIM_FAST(c, "fmi2GetRealStatus")
+    NEED(value, "fmi2GetRealStatus", "value is NULL")
+    if (kind == fmi2LastSuccessfulTime && s->fast.last_time_valid) {
+        *value = s->fast.last_time;
+        return fmi2OK;
+    }
+    return seen(s, inner_fmi2GetRealStatus(s->inner, kind, value));
+}
 STATUS(fmi2GetIntegerStatus, fmi2Integer)
 STATUS(fmi2GetBooleanStatus, fmi2Boolean)
 STATUS(fmi2GetStringStatus, fmi2String)

@@ -29,6 +29,7 @@ from crane_fmi.slave_base import TableSlave   # first: it imports pythonfmu with
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
 
+from crane_fmi.fast_path import FastPath, shim_attach_function
 from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, INPUT_BLOCK, INPUT_VRS, OUTPUT_BLOCK, TABLE
 from truck_crane.parameters import ParameterError, resolve_parameters
 from truck_crane.signals import INPUT_INDEX
@@ -59,6 +60,7 @@ class TruckCrane(TableSlave, Fmi2Slave, metaclass=_METACLASS):
     # __init__ stays the mixin's (cheap: pythonfmu instantiates the class at build
     # time, and fmi2Reset re-creates the object, which is how reset works).
     simulator = None
+    _fast_path = None       # crane_fmi.fast_path.FastPath, False where there is none
 
     # ------------------------------------------------------------ life cycle
     def enter_initialization_mode(self):
@@ -93,6 +95,33 @@ class TruckCrane(TableSlave, Fmi2Slave, metaclass=_METACLASS):
             self.report_error(f"parameter check failed: {type(exc).__name__}: {exc}")
             return
         super().exit_initialization_mode()
+        self._offer_fast_path()
+
+    def terminate(self):
+        super().terminate()
+        if self._fast_path:     # status OK: a host sees it with debug logging on
+            self._log_safely(f"{self._fast_path.steps} steps ran in the shim's fast path", Fmi2Status.ok)
+
+    def do_step(self, current_time, step_size):
+        ok = super().do_step(current_time, step_size)
+        if ok:
+            self._offer_fast_path()
+        return ok
+
+    def _offer_fast_path(self):
+        """After a step (or the initialization) Python completed: the C shim may run the
+        next steps itself (crane_fmi.fast_path); without it every step runs here."""
+        try:
+            if self.failed or not self._initialized or self._terminated or self._fast_path is False:
+                return
+            if self._fast_path is None:
+                attach = shim_attach_function(self.resources, type(self).__name__)
+                self._fast_path = FastPath(self, attach, INPUT_BLOCK, OUTPUT_BLOCK) if attach else False
+            if self._fast_path:
+                self._fast_path.offer()
+        except BaseException as exc:  # never let anything reach the C wrapper
+            self._fast_path = False
+            self._log_safely(f"the shim's fast path is off: {self._why(exc)}", Fmi2Status.warning)
 
     def initialize_model(self, parameters):
         self.simulator = self._new_simulator(parameters)
