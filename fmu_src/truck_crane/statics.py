@@ -83,6 +83,7 @@ def initial_state(model: CraneModel, evaluate=None) -> tuple[np.ndarray, np.ndar
         rope_force = v["load.initial_rope_force"] if case == 2 else 0.0
         q[13] = v["hoist.rope_length_start"]          # any positive length: only the tip is used
         unknown = ELASTIC_COORDS + [13]
+    unknown = np.array(unknown)     # an index array: a list is converted at every residual
     if model.hoist_mode == FORCE:
         u[6] = rope_force
     # A grounded load's unknown is not q13 but its contact force share
