@@ -13,7 +13,9 @@ from 0.5 s to 4 s) for ``--duration`` simulated seconds with ``fmpy.simulate_fmu
 input table of all 14 inputs, fmpy's default recording of every output, for 10 ms and
 1 ms communication steps, on
 
-* TruckCrane, native kernel (as shipped),
+* TruckCrane, native kernel (as shipped: on Linux the C shim runs the steps, its fast
+  path), and the same without the fast path (``TRUCK_CRANE_FAST_PATH=0``: every call
+  through pythonfmu and the Python slave),
 * TruckCrane, pure-Python kernels (``TRUCK_CRANE_BACKEND=python``),
 * NullCrane: the floor that fmpy, pythonfmu and the adapter cost without physics,
 * CFloor: an FMU in C with the same model description and nothing behind its calls
@@ -259,7 +261,9 @@ def main(argv=None) -> None:
               "input table, all outputs recorded")
         print(f"# peer: {peer_note}")
         print(f"# host floor: {c_floor_note}")
-        runs = [("TruckCrane native", crane, {}, "run"), ("NullCrane (no physics)", null, {}, "run")]
+        runs = [("TruckCrane native", crane, {}, "run"),
+                ("TruckCrane no fast path", crane, {"TRUCK_CRANE_FAST_PATH": "0"}, "run"),
+                ("NullCrane (no physics)", null, {}, "run")]
         if c_floor is not None:
             runs.append(("CFloor (fmpy alone)", c_floor, {}, "run"))
         if not args.no_python:
@@ -314,7 +318,8 @@ def main(argv=None) -> None:
                 total = sum(v for _, v in groups)
                 shown = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in groups[:8] if v >= 2e-4)
                 print(f"  {phase:12s} {total * 1e3:6.1f}: {shown or 'none'}")
-        parts = {"CFloor (fmpy alone)": c_floor, "NullCrane (no physics)": null, "TruckCrane native": crane}
+        parts = {"CFloor (fmpy alone)": c_floor, "NullCrane (no physics)": null, "TruckCrane native": crane,
+                 "TruckCrane no fast path": f"{crane}?nofast"}
         parts = {k: v for k, v in parts.items() if v is not None}
         for h in (0.01, 0.001):
             host_floor.print_breakdown(parts, {k: step_us[k, h] for k in parts if (k, h) in step_us}, h,

@@ -11,7 +11,9 @@ Used by bench/bench_fmu.py:
   ``fmi2GetBoolean`` of the recorded outputs -- through fmpy's ``FMU2Slave``; for a
   Python FMU also the slave's own Python method on the same instance (what is left is
   ctypes and pythonfmu's C++ to Python call), and for TruckCrane the native
-  ``crane_advance`` call alone.
+  ``crane_advance`` call alone. With the shim's fast path (TruckCrane on Linux) no
+  Python runs behind those calls: the slave's methods are then timed on a second
+  instance without it (a path given as ``<fmu>?nofast``: TRUCK_CRANE_FAST_PATH=0).
 """
 from __future__ import annotations
 
@@ -59,6 +61,10 @@ clock = time.perf_counter
 class Probe:
     # one FMU instance under fmpy, its Python slave object (if any) and native stepper
     def __init__(self, path, k):
+        path, _, mode = path.partition("?")
+        self.fast = mode != "nofast"
+        if not self.fast:
+            os.environ["TRUCK_CRANE_FAST_PATH"] = "0"     # read as the instance initializes
         md = read_model_description(path)
         ident = md.coSimulation.modelIdentifier
         before = {id(o) for o in gc.get_objects()}
@@ -68,6 +74,7 @@ class Probe:
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
         s.exitInitializationMode()
+        os.environ.pop("TRUCK_CRANE_FAST_PATH", None)
         var = md.modelVariables
         inputs = [v for v in var if v.causality == "input" and v.type == "Real"]
         self.in_vrs, self.in_val = [v.valueReference for v in inputs], [float(v.start) for v in inputs]
@@ -77,6 +84,12 @@ class Probe:
                and hasattr(o, "do_step")]
         self.slave = new[0] if len(new) == 1 else None
         self.stepper = getattr(getattr(self.slave, "simulator", None), "_stepper", None)
+        self.sub_step = getattr(getattr(self.slave, "simulator", None), "sub_step", None)
+        self.in_shim = bool(getattr(self.slave, "_fast_path", None))
+        if self.in_shim:
+            # the shim steps this instance: its Python methods or native step, called
+            # here, would put the slave out of step with the shim
+            self.slave = self.stepper = None
         self.t = 0.0
         self.best = {}
 
@@ -104,7 +117,7 @@ class Probe:
             raise SystemExit("the slave's do_step failed: " + s.first_error)
 
     def native_step(self, acc):   # crane_advance alone
-        c0 = clock(); self.stepper.advance(h, self.slave.simulator.sub_step, False)
+        c0 = clock(); self.stepper.advance(h, self.sub_step, False)
         acc[0] += clock() - c0
 
     def measure(self, name, f, k):
@@ -129,6 +142,7 @@ for pr in probes:
         raise SystemExit("the slave failed: " + pr.slave.first_error)
     r = {k: [x / n * 1e6 for x in v] for k, v in pr.best.items()}
     r.update(n_in=len(pr.in_vrs), n_real=len(pr.real_vrs), n_bool=len(pr.bool_vrs))
+    r.update(in_shim=pr.in_shim)
     out.append(r)
 print(json.dumps(out))
 sys.stdout.flush()
@@ -176,6 +190,11 @@ def print_breakdown(fmus: dict[str, Path], per_step: dict, h: float, env: dict) 
     floor = None
     for label, r in rows.items():
         calls_us = sum(r["fmpy"])
+        if r.get("in_shim"):
+            over = f", {calls_us - floor:.1f} over the C floor's (the native step and the shim)" if floor else ""
+            print(f"  {label}: the shim's fast path answers the four calls in C, no Python: "
+                  f"{calls_us:.1f} us{over}")
+            continue
         if "python" not in r:
             floor = calls_us
             if label in per_step:

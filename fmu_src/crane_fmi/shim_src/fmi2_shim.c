@@ -152,6 +152,15 @@ typedef struct {
     fmi2FMUstate inner;
 } State;
 
+/* A value-reference list found valid before: a host asks with the same lists every
+ * step, and comparing one costs less than looking each reference up again. */
+#define VR_MEMO 4
+typedef struct {
+    const unsigned int *known;      /* the list of the type it was checked against */
+    size_t n;
+    fmi2ValueReference *vr;
+} VrMemo;
+
 typedef struct {
     fmi2Component inner;            /* pythonfmu's instance */
     fmi2CallbackFunctions cb;       /* the host's callbacks (logger never NULL here) */
@@ -160,6 +169,8 @@ typedef struct {
     State **states;                 /* the states handed out for this instance, not yet freed */
     size_t n_states, cap_states;
     FastPath fast;                  /* TruckCrane's steps in C (fast_path.c) */
+    VrMemo memo[VR_MEMO];
+    unsigned memo_next;
 } Shim;
 
 /* The instances this library created and has not freed: a pointer is looked up here
@@ -389,6 +400,8 @@ void fmi2FreeInstance(fmi2Component c)
         free(s->states[i]);
     }
     free(s->states);
+    for (int i = 0; i < VR_MEMO; i++)
+        free(s->memo[i].vr);
     fast_drop(&s->fast);            /* the slave goes: nothing to hand back */
     inner_fmi2FreeInstance(s->inner);
     free(s);
@@ -443,6 +456,9 @@ fmi2Status fmi2Reset(fmi2Component c)
 static int unknown_reference(Shim *s, const char *fn, const char *kind, const unsigned int *known,
                              unsigned long n_known, const fmi2ValueReference vr[], size_t nvr)
 {
+    for (int m = 0; m < VR_MEMO; m++)
+        if (s->memo[m].known == known && s->memo[m].n == nvr && memcmp(s->memo[m].vr, vr, nvr * sizeof *vr) == 0)
+            return 0;
     for (size_t i = 0; i < nvr; i++) {
         unsigned long lo = 0, hi = n_known;
         while (lo < hi) {                   /* binary search: the list is sorted */
@@ -457,6 +473,12 @@ static int unknown_reference(Shim *s, const char *fn, const char *kind, const un
                 "variable of this FMU (modelDescription.xml)", fn, (unsigned)vr[i], (unsigned long)i, kind);
             return 1;
         }
+    }
+    VrMemo *memo = &s->memo[s->memo_next++ % VR_MEMO];
+    fmi2ValueReference *copy = nvr ? realloc(memo->vr, nvr * sizeof *vr) : NULL;
+    if (copy) {                     /* out of memory: not remembered, nothing else */
+        memcpy(copy, vr, nvr * sizeof *vr);
+        memo->vr = copy, memo->n = nvr, memo->known = known;
     }
     return 0;
 }
