@@ -102,6 +102,35 @@ def scenario_tipping(md, unzipped):
     return run.document()
 
 
+def scenario_misuse(md, unzipped):
+    """Calls the fast path must leave to Python, each on a fresh instance after 0.5 s of
+    steps: a step that does not start where the last ended, a step size of 0, NaN and
+    -0.01, setting an output, a fixed parameter and an input to infinity, an unknown
+    value reference; then (Python's answer) every later step."""
+    cases = {
+        "time jump": lambda r: r.host.call("doStep", r.t + 1.0, H),
+        "h = 0": lambda r: r.host.call("doStep", r.t, 0.0),
+        "h = NaN": lambda r: r.host.call("doStep", r.t, math.nan),
+        "h < 0": lambda r: r.host.call("doStep", r.t, -H),
+        "set an output": lambda r: r.host.call("setReal", [r.host.vr["rope.force"]], [1.0]),
+        "set a fixed parameter": lambda r: r.host.call("setReal", [r.host.vr["load.mass"]], [1000.0]),
+        "input = inf": lambda r: r.host.call("setReal", [r.host.vr["hoist.speed_cmd"]], [math.inf]),
+        "unknown reference": lambda r: r.host.call("getReal", [10 ** 6]),
+    }
+    docs = {}
+    for name, misuse in cases.items():
+        run = Run(md, unzipped, name.replace(" ", "_"))
+        run.host.start()
+        run.steps(0.5, lambda t: dict(slew__speed_cmd=0.1))
+        misuse(run)
+        run.steps(0.6, lambda t: dict(slew__speed_cmd=0.1))
+        run.host.call("terminate")
+        docs[name] = run.document()
+        run.host.call("freeInstance")
+    rows = [r for d in docs.values() for r in d["rows"]]
+    return dict(cases=docs, rows=rows, fast_steps=sum(d["fast_steps"] for d in docs.values()))
+
+
 def scenario_instances_and_reset(md, unzipped):
     """Two instances stepped in turn with different inputs; then one is reset and runs again."""
     a, b = Run(md, unzipped, "a"), Run(md, unzipped, "b")
@@ -123,6 +152,7 @@ def scenario_instances_and_reset(md, unzipped):
 
 
 SCENARIOS = dict(drive=scenario_drive, luff_stop=scenario_luff_stop, tipping=scenario_tipping,
+                 misuse=scenario_misuse,
                  instances_and_reset=scenario_instances_and_reset)
 
 if __name__ == "__main__":

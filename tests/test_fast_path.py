@@ -71,6 +71,7 @@ CASES = [
     ("luff_stop", 0.6, "luff angle at its"),
     ("tipping", 0.9, "tipped over"),
     ("instances_and_reset", 0.5, None),
+    ("misuse", 0.7, "steps must follow each other"),
 ]
 
 
@@ -83,7 +84,7 @@ def test_steps_in_c_are_the_steps_in_python(fmu, tmp_path, scenario, share, show
     assert fast["fast_steps"] >= share * n, (fast["fast_steps"], n)
     assert comparable(fast) == comparable(slow)
     if shows:
-        assert any(shows in m for _, m in slow["messages"]), slow["messages"]
+        assert shows in json.dumps(slow["messages"] if "messages" in slow else slow)
     # the runs moved (a comparison of two frozen runs would prove nothing)
     reals = [r["reals"] for r in rows(slow) if r["reals"]]
     assert len(reals) > 50 and reals[0] != reals[-1]

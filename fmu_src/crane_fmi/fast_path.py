@@ -18,6 +18,7 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
+import weakref
 
 import numpy as np
 
@@ -77,7 +78,9 @@ class FastPath:
     """
 
     def __init__(self, slave, attach, inputs: slice, outputs: slice):
-        self.slave, self._attach = slave, attach
+        # weakly: the slave holds this object, and pythonfmu's release of the slave
+        # should free both at once (not at a later garbage collection)
+        self._slave, self._attach = weakref.ref(slave), attach
         self.steps = 0                       # steps the shim ran, all told
         v = slave.values
         self._is_input = np.ascontiguousarray(slave._is_input, dtype=np.uint8)
@@ -95,9 +98,9 @@ class FastPath:
     def offer(self) -> bool:
         """Attach (call only from the slave's fmi2DoStep or fmi2ExitInitializationMode,
         once it succeeded); False if the simulator's next step needs Python."""
-        slave = self.slave
-        sim = slave.simulator
-        if slave.values is not self._values or sim is None:
+        slave = self._slave()
+        sim = getattr(slave, "simulator", None)
+        if sim is None or slave.values is not self._values:
             return False
         b = sim.native_step_binding()
         if b is None:
@@ -120,7 +123,9 @@ class FastPath:
 
     def sync(self, time: float, sim_time: float, tipped: int, n_steps: int) -> None:
         """The shim hands the instance back after ``n_steps`` steps it ran."""
-        slave = self.slave
+        slave = self._slave()
+        if slave is None:                   # cannot be: the shim drops the spec before the slave goes
+            return
         try:
             slave.time = time
             slave.simulator.resume_after_native_steps(sim_time, bool(tipped))
