@@ -48,17 +48,18 @@ def load_slave_class(slave_script: PathLike) -> type:
 
 
 #: Parts of the project packages that only build FMUs, kernels or docs (and import
-#: build-time dependencies: sympy, lxml, pythonfmu's builder), or serve the Python API
-#: (scenarios, calibration): never run inside an FMU, so not bundled. Fewer files also
-#: make each host's extract and clean-up of the FMU quicker (every simulate_fmu call
-#: unzips it and deletes it again). The native kernel's C sources stay out too: the FMU
-#: carries its libraries and the hash they were built from (truck_crane.native_build).
+#: build-time dependencies: sympy, lxml, pythonfmu's builder): never run inside an FMU,
+#: so not bundled. Fewer files also make each host's extract and clean-up of the FMU
+#: quicker (every simulate_fmu call unzips it and deletes it again). The native
+#: kernel's C sources stay out too: the FMU carries its libraries and the hash they
+#: were built from (truck_crane.native_build). The Python API's modules (scenarios,
+#: stability, ...) stay in: pythonfmu puts the FMU's resources/ first on a Python
+#: host's sys.path, and processes the host starts later (dask's workers) inherit it,
+#: so their `import truck_crane.stability` finds the FMU's copy of the package.
 BUILD_ONLY = ("truck_crane/derivation", "crane_fmi/builder.py", "crane_fmi/model_description.py",
               "crane_fmi/ecos_command.py", "crane_fmi/slaves", "crane_fmi/tables/truck_crane_docs.py",
               "crane_fmi/tables/helper_docs.py", "crane_fmi/shim_build.py", "crane_fmi/shim_src",
-              "truck_crane/generated/crane_eom.c", "truck_crane/native_src", "truck_crane/api.py",
-              "truck_crane/calibration.py", "truck_crane/load_modes.py", "truck_crane/scenarios.py",
-              "truck_crane/stability.py")
+              "truck_crane/generated/crane_eom.c", "truck_crane/native_src")
 
 
 def _ignore_for(package: Path):
