@@ -236,6 +236,12 @@ def test_experiment_and_capabilities(md, fmu):
     for lib in (native.glob("*.so") if native.is_dir() else ()):
         assert f"resources/truck_crane/_native/{lib.name}" in names
     assert not any(Path(n).name.startswith(".") for n in names)
+    # what only builds or documents the FMU stays out, and nothing is deflated: every
+    # simulate_fmu call unzips the whole FMU (crane_fmi.builder)
+    assert "resources/truck_crane/_native/source_hash.txt" in names
+    assert not [n for n in names if n.endswith((".c", ".h")) or "/derivation/" in n
+                or n.endswith(("crane_fmi/builder.py", "/scenarios.py", "_docs.py"))], names
+    assert {i.compress_type for i in zipfile.ZipFile(fmu).infolist()} == {zipfile.ZIP_STORED}
 
 
 # --------------------------------------------------------------------------- dynamics
