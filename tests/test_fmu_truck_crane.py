@@ -240,7 +240,7 @@ def test_experiment_and_capabilities(md, fmu):
     # simulate_fmu call unzips the whole FMU (crane_fmi.builder)
     assert "resources/truck_crane/_native/source_hash.txt" in names
     assert not [n for n in names if n.endswith((".c", ".h")) or "/derivation/" in n
-                or n.endswith(("crane_fmi/builder.py", "/scenarios.py", "_docs.py"))], names
+                or n.endswith(("crane_fmi/builder.py", "_docs.py"))], names
     assert {i.compress_type for i in zipfile.ZipFile(fmu).infolist()} == {zipfile.ZIP_STORED}
 
 

@@ -140,14 +140,16 @@ def tyres_ssp(tmp_path_factory):
 
 
 def test_a_full_disk_in_ssp_run_is_one_line_and_no_half_row(tmp_path, tyres_ssp):
-    limit = 1_000_000     # above every file the package extracts, below the 60 s result
-    p = cli("ssp", "run", tyres_ssp, "-o", "out.csv", "--no-progress", "--stop", 60, cwd=tmp_path,
+    # above every file the package extracts (TruckCrane.fmu, stored: 2.3 MB), below the
+    # 150 s result (3.2 MB)
+    limit = 3_000_000
+    p = cli("ssp", "run", tyres_ssp, "-o", "out.csv", "--no-progress", "--stop", 150, cwd=tmp_path,
             preexec_fn=_file_size_limit(limit))
     assert p.returncode == 1, p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "File too large" in lines[0], p.stderr
     rows, last = whole_rows(tmp_path / "out.csv")
-    assert rows > 1000 and last < 60.0 and (tmp_path / "out.csv").stat().st_size <= limit
+    assert rows > 1000 and last < 150.0 and (tmp_path / "out.csv").stat().st_size <= limit
 
 
 @pytest.mark.parametrize("option, value", [("--step", "inf"), ("--step", "nan"), ("--step", "1e-12"),
