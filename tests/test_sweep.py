@@ -77,3 +77,24 @@ def test_unstable_case_is_flagged_and_the_lift_runs_until_the_load_is_clear(tmp_
     unstable, stable = table[0], table[1]
     assert unstable["statically_stable"] == 0 and math.isnan(unstable["load_clear_at"])
     assert stable["statically_stable"] == 1 and 0.5 < stable["load_clear_at"] < 13.0
+
+
+def test_the_cluster_starts_quietly_when_another_dask_scheduler_has_port_8787(crane_fmu, capfd):
+    import socket
+    busy = socket.socket()
+    try:
+        busy.bind(("", 8787))       # a dask scheduler's default HTTP port, as another one holds it
+    except OSError:
+        pass                        # held already: the same situation
+    busy.listen()
+    import warnings
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            cases = grid_cases({"boom.length_start": [10.0]})
+            rows = run_sweep(cases, crane_fmu, n_workers=1, progress=False, lift_duration=0.02)
+    finally:
+        busy.close()
+    assert len(rows) == 1
+    said = capfd.readouterr().err + "".join(str(w.message) for w in caught)
+    assert "8787" not in said, said

@@ -281,8 +281,11 @@ def _run_dask(cases, rows, fmu_path, scheduler, n_workers, bar, lift_duration, h
         # workers stopped while they run a case log tracebacks of it: errors only
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
         try:
+            # no dashboard; the scheduler's HTTP server (health routes) on a free port: on
+            # its default 8787, taken by any other dask scheduler, it warns on stderr
             cluster = LocalCluster(n_workers=n_workers or os.cpu_count(), threads_per_worker=1,
-                                   processes=True, dashboard_address=None)
+                                   processes=True, dashboard_address=None,
+                                   scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
         except Exception:
             if interrupt.pending:       # a worker stopped by the same Ctrl-C
                 raise KeyboardInterrupt from None
