@@ -13,7 +13,6 @@ the comparison would compare Python with itself).
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import re
@@ -23,23 +22,13 @@ from pathlib import Path
 
 import pytest
 
+from cli_fixtures import crane_fmu  # noqa: F401  (session fixture: TruckCrane built once)
 from crane_fmi import shim_build
 
-ROOT = Path(__file__).resolve().parent.parent
 DRIVER = Path(__file__).resolve().parent / "fast_path_driver.py"
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux") or shim_build.compiler("linux64") is None,
                                 reason="the fast path is in the linux64 shim (needs gcc on x86-64 Linux)")
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    spec = importlib.util.spec_from_file_location("build_fmu_script", ROOT / "build_fmu.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    dest = tmp_path_factory.mktemp("fast_path")
-    assert script.main(["--only", "TruckCrane", "--dest", str(dest)]) == 0
-    return dest / "TruckCrane.fmu"
 
 
 def run(scenario, fmu, fast, cwd):
@@ -76,9 +65,9 @@ CASES = [
 
 
 @pytest.mark.parametrize("scenario,share,shows", CASES, ids=[c[0] for c in CASES])
-def test_steps_in_c_are_the_steps_in_python(fmu, tmp_path, scenario, share, shows):
-    slow = run(scenario, fmu, False, tmp_path)
-    fast = run(scenario, fmu, True, tmp_path)
+def test_steps_in_c_are_the_steps_in_python(crane_fmu, tmp_path, scenario, share, shows):
+    slow = run(scenario, crane_fmu, False, tmp_path)
+    fast = run(scenario, crane_fmu, True, tmp_path)
     assert slow["fast_steps"] == 0
     n = len(rows(slow))
     assert fast["fast_steps"] >= share * n, (fast["fast_steps"], n)
@@ -90,8 +79,8 @@ def test_steps_in_c_are_the_steps_in_python(fmu, tmp_path, scenario, share, show
     assert len(reals) > 50 and reals[0] != reals[-1]
 
 
-def test_last_successful_time_follows_the_steps_run_in_c(fmu, tmp_path):
-    doc = run("drive", fmu, True, tmp_path)
+def test_last_successful_time_follows_the_steps_run_in_c(crane_fmu, tmp_path):
+    doc = run("drive", crane_fmu, True, tmp_path)
     ok = [r for r in doc["rows"] if r["status"] == 0]
     assert all(abs(r["last"] - (r["t"] + 0.01)) < 1e-12 for r in ok)
     failed = [r for r in doc["rows"] if r["status"] != 0]
