@@ -62,8 +62,7 @@ class Probe:
     # one FMU instance under fmpy, its Python slave object (if any) and native stepper
     def __init__(self, path, k):
         path, _, mode = path.partition("?")
-        self.fast = mode != "nofast"
-        if not self.fast:
+        if mode == "nofast":
             os.environ["TRUCK_CRANE_FAST_PATH"] = "0"     # read as the instance initializes
         md = read_model_description(path)
         ident = md.coSimulation.modelIdentifier

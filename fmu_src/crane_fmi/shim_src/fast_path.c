@@ -70,29 +70,33 @@ void fast_drop(FastPath *f)
     f->steps = 0;
 }
 
-int fast_get_real(FastPath *f, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+/* Attached, and every reference within the value array (the shim checked them against
+ * the model description; the array is the slave's, so check its length too). */
+static int readable(const FastPath *f, const fmi2ValueReference vr[], size_t nvr)
 {
-    const FastPathSpec *p = &f->spec;
     if (!f->on)
         return 0;
     for (size_t i = 0; i < nvr; i++)
-        if (vr[i] >= (unsigned)p->n_values)
+        if (vr[i] >= (unsigned)f->spec.n_values)
             return 0;
+    return 1;
+}
+
+int fast_get_real(FastPath *f, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    if (!readable(f, vr, nvr))
+        return 0;
     for (size_t i = 0; i < nvr; i++)
-        value[i] = p->values[vr[i]];
+        value[i] = f->spec.values[vr[i]];
     return 1;
 }
 
 int fast_get_boolean(FastPath *f, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    const FastPathSpec *p = &f->spec;
-    if (!f->on)
+    if (!readable(f, vr, nvr))
         return 0;
-    for (size_t i = 0; i < nvr; i++)
-        if (vr[i] >= (unsigned)p->n_values)
-            return 0;
     for (size_t i = 0; i < nvr; i++)        /* as Python's astype(bool): NaN is true */
-        value[i] = p->values[vr[i]] != 0.0;
+        value[i] = f->spec.values[vr[i]] != 0.0;
     return 1;
 }
 
@@ -101,11 +105,11 @@ int fast_get_boolean(FastPath *f, const fmi2ValueReference vr[], size_t nvr, fmi
 int fast_set_real(FastPath *f, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     const FastPathSpec *p = &f->spec;
-    if (!f->on)
+    if (!readable(f, vr, nvr))
         return 0;
     for (size_t i = 0; i < nvr; i++) {
         const unsigned r = vr[i];
-        if (r >= (unsigned)p->n_values || !p->is_input[r] || !(p->lower[r] <= value[i] && value[i] <= p->upper[r]))
+        if (!p->is_input[r] || !(p->lower[r] <= value[i] && value[i] <= p->upper[r]))
             return 0;
     }
     for (size_t i = 0; i < nvr; i++)

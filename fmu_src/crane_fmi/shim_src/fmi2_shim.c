@@ -483,18 +483,10 @@ static int unknown_reference(Shim *s, const char *fn, const char *kind, const un
     return 0;
 }
 
-/* Get/set of Real, Integer and Boolean values. */
-#define VALUES(f, type, kind, list)                                     \
-    fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) \
-    {                                                                   \
-        SHIM(c, #f)                                                     \
-        ARRAYS(#f)                                                      \
-        if (unknown_reference(s, #f, kind, shim_vr_##list, shim_n_vr_##list, vr, nvr)) \
-            return fmi2Error;                                           \
-        return seen(s, inner_##f(s->inner, vr, nvr, value));            \
-    }
-/* The same, first offered to the fast path (answered in C while it is attached). */
-#define FAST_VALUES(f, type, kind, list, answer)                          \
+/* Get/set of Real, Integer and Boolean values, offered to the fast path first (answered
+ * in C while it is attached; NOT_ANSWERED: calls it never takes). */
+#define NOT_ANSWERED(fast, vr, nvr, value) 0
+#define VALUES(f, type, kind, list, answer)                             \
     fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[]) \
     {                                                                   \
         SHIM_FAST(c, #f)                                                \
@@ -506,12 +498,12 @@ static int unknown_reference(Shim *s, const char *fn, const char *kind, const un
         fast_release(&s->fast);                                         \
         return seen(s, inner_##f(s->inner, vr, nvr, value));            \
     }
-FAST_VALUES(fmi2GetReal, fmi2Real, "Real", real, fast_get_real)
-FAST_VALUES(fmi2GetBoolean, fmi2Boolean, "Boolean", boolean, fast_get_boolean)
-FAST_VALUES(fmi2SetReal, const fmi2Real, "Real", real, fast_set_real)
-VALUES(fmi2GetInteger, fmi2Integer, "Integer", integer)
-VALUES(fmi2SetInteger, const fmi2Integer, "Integer", integer)
-VALUES(fmi2SetBoolean, const fmi2Boolean, "Boolean", boolean)
+VALUES(fmi2GetReal, fmi2Real, "Real", real, fast_get_real)
+VALUES(fmi2GetBoolean, fmi2Boolean, "Boolean", boolean, fast_get_boolean)
+VALUES(fmi2SetReal, const fmi2Real, "Real", real, fast_set_real)
+VALUES(fmi2GetInteger, fmi2Integer, "Integer", integer, NOT_ANSWERED)
+VALUES(fmi2SetInteger, const fmi2Integer, "Integer", integer, NOT_ANSWERED)
+VALUES(fmi2SetBoolean, const fmi2Boolean, "Boolean", boolean, NOT_ANSWERED)
 
 /* No String variables in these FMUs: answered here, never passed on. */
 static fmi2Status no_strings(Shim *s, const char *fn, const fmi2ValueReference vr[], size_t nvr)
