@@ -29,17 +29,39 @@ def table1_case(case: int, duration: float = 10.0, **overrides) -> Scenario:
 # velocity step at t = 0 (its assumed q13(t), every velocity zero at t = 0). The paper
 # does not state the hoist speed; PAPER_HOIST_SPEED is fitted on case I together with
 # the boom and bearing stiffnesses (truck_crane.calibration).
-PAPER_HOIST_SPEED = 0.657   # m/s, calibrated (see calibration.py)
+PAPER_HOIST_SPEED = 0.645   # m/s, calibrated (see calibration.py)
 PAPER_DURATION = 5.0        # s: the winch runs throughout (3.4 s of drive operation in the text)
 PAPER_STEP_TIME = 0.005     # s: drive.time_constant of the paper runs; with hoist.max_accel
                             # 100 m/s2 the winch is within 1 % of its speed after about 25 ms, a step
                             # against the 0.8 Hz and 3.7 Hz modes that Table 1 shows
+PAPER_GROUND_Z = 0.0        # m: the site level on which the paper's load lies at t = 0
+NO_GROUND = -50.0           # m: load.ground_level that takes the load-ground contact out
+
+
+def paper_rope_length(params: dict) -> float:
+    """q13(0) of a paper run, to the mm: the height of the static boom tip above the
+    centre of the load lying on the ground. Both of the paper's runs lift the load
+    "from the ground" ("in that case, the load lies on the ground"); the tip is that of
+    the run's own start, loaded (case I) or unloaded (case II, lift case 4)."""
+    from .model import CraneModel
+    from .native import NativeStepper
+    from .statics import initial_state
+    model = CraneModel(params)
+    stepper = NativeStepper.for_model(model)
+    evaluate = stepper.evaluate if stepper is not None else model.evaluate
+    x, u = initial_state(model, evaluate)
+    _, d = evaluate(x, u, diagnostics=True)
+    tip_z = float(d["r"][13, 2])        # the tip's height does not depend on q13 (rigid rope)
+    return round(tip_z - PAPER_GROUND_Z - model.par["load.centre_height"], 3)
 
 
 def paper_case(case: int, hoist_speed: float | None = None, duration: float = PAPER_DURATION,
                **overrides) -> Scenario:
     """The paper's Table 1 runs on the paper's own terms: 3 t at slew 0, rigid rope
-    (``hoist.mode`` 0), the winch started as a velocity step at t = 0 and running on.
+    (``hoist.mode`` 0), the winch started as a velocity step at t = 0 and running on,
+    the load lifted from where it lies on the ground (``paper_rope_length``) with no
+    ground force acting on it afterwards (the paper's eq. 12 has none: the contact is
+    taken out, ``load.ground_level`` = NO_GROUND).
 
     case 1 (paper curve I, rope tight): the load hangs in static equilibrium
     (``load.lift_case`` 1). case 2 (paper curve II, rope not tight): an impact load
@@ -51,8 +73,11 @@ def paper_case(case: int, hoist_speed: float | None = None, duration: float = PA
         raise ValueError(f"paper case {case!r} is not 1 (rope tight) or 2 (impact load)")
     v = PAPER_HOIST_SPEED if hoist_speed is None else float(hoist_speed)
     params = {"load.lift_case": 1 if case == 1 else 4, "load.mass": 3000.0, "slew.angle_start": 0.0,
-              "hoist.mode": 0, "hoist.max_accel": 100.0, "drive.time_constant": PAPER_STEP_TIME}
+              "hoist.mode": 0, "hoist.max_accel": 100.0, "drive.time_constant": PAPER_STEP_TIME,
+              "load.ground_level": NO_GROUND}
     params.update(overrides)
+    if "hoist.rope_length_start" not in overrides:
+        params["hoist.rope_length_start"] = paper_rope_length(params)
     label = "I, rope tight" if case == 1 else "II, impact load"
     return Scenario(f"paper_case{case}", params, {"hoist.speed_cmd": v},
                     duration=duration, output_interval=0.01,
