@@ -18,7 +18,7 @@ from truck_crane.scenarios import paper_case
 
 from .context import Context, Section, g, md_table
 from .references import PAPER_TABLE1
-from .table1 import paper_runs, paper_targets
+from .table1 import _pct, paper_runs, paper_targets
 
 T_LINEAR = np.arange(0.0, 5.0 + 1e-9, 0.001)
 # parameter variants (not recalibrated): how the linear peak factors depend on estimates
@@ -151,6 +151,8 @@ def section_impact_modes(ctx: Context) -> Section:
     zs = modes["zeta"][slow]
     slow_pf = 1 + math.exp(-zs * math.pi / math.sqrt(1 - zs * zs))
     rest8 = float(parts8.sum() - parts8[slow])
+    sway_hz = float(modes["omega"][modes["omega"] < 0.5 * modes["omega"][slow]].max() / (2 * math.pi))
+    shipped_t = paper_targets(runs)
     lo8 = min(f["q8"] for f in variants.values())
     hi8 = max(f["q8"] for k, f in variants.items() if k != "no structural damping")
     lead = _lead_line_share(base)
@@ -162,7 +164,8 @@ def section_impact_modes(ctx: Context) -> Section:
                "case2_peak_factor": {"q8": full8, "q14": full14}, "paper_peak_factor": {"q8": paper_f8, "q14": paper_f14},
                "model_case1_mean_over_static_q8": mean_over_static,
                "variants": variants, "lead_line_normal_over_weight": lead, "balanced_counterweight": bal}
-    md = f"""Why the predicted case II misses on q8 (section 1.1) and not on q14: the impact
+    amp8, amp14 = "q8 amplitude ratio II/I", "q14 amplitude ratio II/I"
+    md = f"""Why the predicted case II comes out low on q8 and high on q14 (section 1.1): the impact
 load taken apart mode by mode (`truck_crane.load_modes`). Linearized about the unloaded
 static state (where case II starts), the hook load is a step force whose static answer
 is the loaded-minus-unloaded static deflection: q8 {g(modes['static'][i8], 4)} rad, q14
@@ -189,14 +192,14 @@ The linear modal sum and the simulation agree (last two rows), so the table expl
 the run. The paper's static deflection is read as the mean of its case I; the model's
 case I mean lies {100 * (mean_over_static - 1):.1f} % above its own static deflection (the hoist step's
 oscillation is not symmetric), and if the paper's did the same its q8 factor would be
-{paper_f8 * mean_over_static:.2f}. The structural reason for the q8 miss: only {100 * lin['share8']:.0f} % of the static q8 lies in the
+{paper_f8 * mean_over_static:.2f}. The structural reason q8 comes out low: only {100 * lin['share8']:.0f} % of the static q8 lies in the
 {g(table[[e['share_q8'] for e in table].index(max(e['share_q8'] for e in table))]['hz'], 3)} Hz mode
 (the load on the boom and the tilting bearing in series), while q14 has
 {100 * lin['share14']:.0f} % there. That mode alone can give q8 at most
 {lin['share8'] * slow_pf:.2f} times its static value ({100 * lin['share8']:.0f} % times the mode's peak factor
 {slow_pf:.3f}); the other {100 * (1 - lin['share8']):.0f} % of q8 lies in the boom modes and the
 load sway, which would have to double at the same instant: at the run's q8 peak they
-give {rest8:.2f} of the static q8 instead of {2 * (1 - lin['share8']):.2f} (the 0.2 Hz sway has hardly started, the
+give {rest8:.2f} of the static q8 instead of {2 * (1 - lin['share8']):.2f} (the {g(sway_hz, 2)} Hz sway has hardly started, the
 boom modes are off their peaks). The hoist step adds little to the slow mode at its peak: its impulse
 excites each mode as sin(omega t), which passes zero at the half period where the step
 response peaks. The paper's q8 doubles ({paper_f8:.2f}) and its q14 does not
@@ -213,7 +216,7 @@ a much stiffer chassis and ground or a shorter pendulum, q8's factor stays
 {100 * (1 - variants['boom sections 0.1 x mass, no head mass']['share8']):.0f} % of q8 outside the slow mode,
 {100 * variants['boom sections 0.1 x mass, no head mass']['sway8']:.1f} % of it in the load sway (shipped: {100 * lin['sway8']:.1f} %): the
 load hangs on a rigid rope, so the part of the static deflection that moves it sideways
-(tilt and bending swing the tip horizontally) can only follow through the 0.2 Hz
+(tilt and bending swing the tip horizontally) can only follow through the {g(sway_hz, 2)} Hz
 pendulum. The paper's {paper_f8:.2f} needs q8's static deflection in one lightly damped
 mode, which this crane does not give (undamped, the modes beat up to the value in the
 last row, but only seconds later).
@@ -237,8 +240,9 @@ Readings of the paper's equations checked for a structural difference:
 
 {md_table(["target", "paper", "model", "error", "tolerance", "met"], brows)}
 
-  It leaves q8 where it was and takes the q14 amplitude ratio outside its 25 %: the
-  hoist step swings q14 below its start within the first 0.1 s (the boom mode, last
+  It moves the q8 amplitude ratio to {_pct(bal['targets'][amp8]['error'])} (shipped
+  {_pct(shipped_t[amp8]['error'])}) and the q14 amplitude ratio to {_pct(bal['targets'][amp14]['error'])}
+  (shipped {_pct(shipped_t[amp14]['error'])}): the hoist step swings q14 below its start within the first 0.1 s (the boom mode, last
   column of the first table), while the paper's case II q14 never goes below its start. The defaults keep the estimated
   counterweight: the paper gives no counterweight data, and the one static number that
   would fix it comes from case II's column.

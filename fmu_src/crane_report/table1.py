@@ -235,8 +235,12 @@ def section_table1(ctx: Context) -> Section:
     md = f"""### 1.1 The paper's Table 1, computed as the paper computed it
 
 The paper's two runs, read from its equations 12-13: a non-deformable (rigid) rope
-(`hoist.mode` 0), nothing holding the load on the ground, and q13(t) an assumed
-function with every velocity zero at t = 0, i.e. the winch starts as a velocity step
+(`hoist.mode` 0), no ground force on the load (eq. 12 has none; `load.ground_level`
+is set far below), and q13(t) an assumed function with every velocity zero at t = 0.
+Both runs lift the load "from the ground" ("in that case, the load lies on the
+ground"), so q13(0) is the height of the run's static boom tip above the centre of the
+load lying on the ground: {g(runs['I']['q[13]'][0], 4)} m in case I (loaded tip),
+{g(runs['II']['q[13]'][0], 4)} m in case II (unloaded tip; `paper_rope_length`). The winch starts as a velocity step
 (`hoist.max_accel` 100 m/s2, `drive.time_constant` 5 ms: the hoist speed is reached in
 about 25 ms (to 1 %), a step against the 0.9 Hz bearing and 3.8 Hz boom modes) and runs on for
 the {PAPER_DURATION:g} s simulated. 3 t at slew 0, boom {g(runs['I']['q[15]'][0], 3)} m at
