@@ -30,6 +30,15 @@ def run(params, inputs, seconds, h=0.01, backend="native", late=None):
     return sim, np.array(rows), events
 
 
+def assert_kernels_agree(results, rows=slice(None)):
+    """The C and Python kernels' outputs within 1e-6 of each output's range. The runs
+    rebuild the modal damping matrix as the boom moves (every 5 deg of luff, 1 m of
+    length), from finite-difference stiffnesses in which the kernels differ at 1e-12;
+    the end stops amplify that to 2e-8..9e-8 (5e-10 without the rebuilds)."""
+    scale = np.abs(results["native"]).max(axis=0) + 1e-300
+    assert (np.abs(results["native"][rows] - results["python"][rows]) / scale).max() < 1e-6
+
+
 @pytest.mark.parametrize("mode, name, value, coord, side", [
     ("luff.mode", "luff.cylinder_force", 0.0, 12, "lower"),          # the boom falls
     ("telescope.mode", "telescope.force", -3e4, 15, "lower"),       # pulled in
@@ -47,14 +56,10 @@ def test_force_mode_drives_stop_at_their_end_stops(mode, name, value, coord, sid
         assert events and all(side in e for e in events)
         assert np.isfinite(rows).all()
         results[backend] = rows
-    scale = np.abs(results["native"]).max(axis=0) + 1e-300
-    # 1e-6 over the first 4 s: the runs rebuild the modal damping matrix as the boom
-    # moves (every 5 deg of luff, 1 m of length), from finite-difference stiffnesses in
-    # which the C and Python kernels differ at 1e-12; each end-stop hit amplifies that
-    # (the pulled-in telescope rebounds 19 times in 6 s: measured 2e-8 at 4 s, 3.5e-6
-    # at 6 s), so the later rebounds are checked for the limits above, not for agreement
-    first = slice(0, 400)
-    assert (np.abs(results["native"][first] - results["python"][first]) / scale).max() < 1e-6
+    # the pulled-in telescope rebounds 19 times in 6 s and each hit amplifies the kernels'
+    # difference (measured 2e-8 at 4 s, 3.5e-6 at 6 s): the later rebounds are checked
+    # for the limits above, not for agreement
+    assert_kernels_agree(results, rows=slice(0, 400))
 
 
 def test_two_blocking_is_held_flagged_and_stops_the_telescope():
@@ -70,14 +75,7 @@ def test_two_blocking_is_held_flagged_and_stops_the_telescope():
         assert len(events) == 1 and "two-blocking" in events[0]
         assert rows[-1, 15] - rows[500, 15] < 0.05           # the telescope was cut off
         results[backend] = rows
-    scale = np.abs(results["native"]).max(axis=0) + 1e-300
-    # 1e-6 over the first 4 s: the runs rebuild the modal damping matrix as the boom
-    # moves (every 5 deg of luff, 1 m of length), from finite-difference stiffnesses in
-    # which the C and Python kernels differ at 1e-12; each end-stop hit amplifies that
-    # (the pulled-in telescope rebounds 19 times in 6 s: measured 2e-8 at 4 s, 3.5e-6
-    # at 6 s), so the later rebounds are checked for the limits above, not for agreement
-    first = slice(0, 400)
-    assert (np.abs(results["native"][first] - results["python"][first]) / scale).max() < 1e-6
+    assert_kernels_agree(results)
 
 
 @pytest.mark.parametrize("g", [0.0, 0.5, -9.81])
@@ -132,14 +130,7 @@ def test_a_rigid_rope_goes_slack_on_a_landed_load_and_lifts_it_again():
         res = energy_residual(rows) - energy_residual(hanging[None, :])[0]
         assert np.abs(res).max() < 2e-3 * e_d[-1]                # measured 1.06 J of 849 J
         results[backend] = rows
-    scale = np.abs(results["native"]).max(axis=0) + 1e-300
-    # 1e-6 over the first 4 s: the runs rebuild the modal damping matrix as the boom
-    # moves (every 5 deg of luff, 1 m of length), from finite-difference stiffnesses in
-    # which the C and Python kernels differ at 1e-12; each end-stop hit amplifies that
-    # (the pulled-in telescope rebounds 19 times in 6 s: measured 2e-8 at 4 s, 3.5e-6
-    # at 6 s), so the later rebounds are checked for the limits above, not for agreement
-    first = slice(0, 400)
-    assert (np.abs(results["native"][first] - results["python"][first]) / scale).max() < 1e-6
+    assert_kernels_agree(results)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
