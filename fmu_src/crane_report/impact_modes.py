@@ -18,7 +18,7 @@ from truck_crane.scenarios import paper_case
 
 from .context import Context, Section, g, md_table
 from .references import PAPER_TABLE1
-from .table1 import _pct, paper_runs, paper_targets
+from .table1 import pct, paper_runs, paper_targets
 
 T_LINEAR = np.arange(0.0, 5.0 + 1e-9, 0.001)
 # parameter variants (not recalibrated): how the linear peak factors depend on estimates
@@ -240,9 +240,9 @@ Readings of the paper's equations checked for a structural difference:
 
 {md_table(["target", "paper", "model", "error", "tolerance", "met"], brows)}
 
-  It moves the q8 amplitude ratio to {_pct(bal['targets'][amp8]['error'])} (shipped
-  {_pct(shipped_t[amp8]['error'])}) and the q14 amplitude ratio to {_pct(bal['targets'][amp14]['error'])}
-  (shipped {_pct(shipped_t[amp14]['error'])}): the hoist step swings q14 below its start within the first 0.1 s (the boom mode, last
+  It moves the q8 amplitude ratio to {pct(bal['targets'][amp8]['error'])} (shipped
+  {pct(shipped_t[amp8]['error'])}) and the q14 amplitude ratio to {pct(bal['targets'][amp14]['error'])}
+  (shipped {pct(shipped_t[amp14]['error'])}): the hoist step swings q14 below its start within the first 0.1 s (the boom mode, last
   column of the first table), while the paper's case II q14 never goes below its start. The defaults keep the estimated
   counterweight: the paper gives no counterweight data, and the one static number that
   would fix it comes from case II's column.

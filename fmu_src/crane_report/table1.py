@@ -143,7 +143,7 @@ def light_bearing_damping(ctx: Context, ratio: float = 0.01) -> dict:
     return {"bearing_ratio": r, "zeta": zeta, "zeta_default": zeta0, "fit": fit, "targets": paper_targets(runs)}
 
 
-def _pct(x):
+def pct(x):
     return f"{100 * x:+.1f} %"
 
 
@@ -156,10 +156,10 @@ def section_table1(ctx: Context) -> Section:
         for c in ("I", "II"):
             for k in ("max", "min", "ampl"):
                 p, m = PAPER_TABLE1[n][c][k], model[c][n][k]
-                rows.append([f"{n} [{UNIT[n]}]", c, k, g(p, 5), g(m, 5), _pct(m / p - 1) if p else "-",
+                rows.append([f"{n} [{UNIT[n]}]", c, k, g(p, 5), g(m, 5), pct(m / p - 1) if p else "-",
                              _role(n, c, k)])
     targets = paper_targets(runs)
-    trows = [[k, g(t["paper"], 4), g(t["model"], 4), _pct(t["error"]), f"{100 * t['tolerance']:.0f} %",
+    trows = [[k, g(t["paper"], 4), g(t["model"], 4), pct(t["error"]), f"{100 * t['tolerance']:.0f} %",
               "yes" if t["met"] else "**no**", t["role"]] for k, t in targets.items()]
     ratios = []
     for n in COORDS:
@@ -189,8 +189,8 @@ def section_table1(ctx: Context) -> Section:
     phi_phys = float(phys["II"]["rope.force"].max() / w_hook)
     readings = support_readings(ctx)
     light = light_bearing_damping(ctx)
-    lrows = [[k, g(t["paper"], 4), g(targets[k]["model"], 4), _pct(targets[k]["error"]), g(t["model"], 4),
-              _pct(t["error"]), f"{100 * t['tolerance']:.0f} %"] for k, t in light["targets"].items()]
+    lrows = [[k, g(t["paper"], 4), g(targets[k]["model"], 4), pct(targets[k]["error"]), g(t["model"], 4),
+              pct(t["error"]), f"{100 * t['tolerance']:.0f} %"] for k, t in light["targets"].items()]
     rrows = []
     for e in readings:
         a, b = e[1], e[2]
@@ -275,7 +275,7 @@ The targets (case I calibrated within 10 %; case II predicted):
 {md_table(["target", "paper", "model", "model/paper - 1", "tolerance", "met", "role"], trows)}
 
 {"All targets are met." if not unmet else "Not met: " + "; ".join(unmet) + ". They are reported as they come out; no parameter was moved to reach them."}
-The predicted case II peak q8 comes out {_pct(targets['q8 max, case II']['error'])} from the paper's. Its
+The predicted case II peak q8 comes out {pct(targets['q8 max, case II']['error'])} from the paper's. Its
 first peak is the half period of the 0.9 Hz mode in which the load on the boom and the
 tilting bearing move in series, together with the 3.9 Hz boom mode and the load sway;
 section 2 takes it apart mode by mode. The parameters damp the slow mode at
