@@ -105,6 +105,9 @@ def _load_table() -> dict[str, Parameter]:
 
 
 PARAMETERS: dict[str, Parameter] = _load_table()
+# load.ground_level that takes the load-ground contact out: the lowest allowed level,
+# far below any hanging load
+NO_GROUND: float = PARAMETERS["load.ground_level"].min
 
 
 def default_parameters() -> dict[str, float]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 from .api import Profile, Scenario
+from .parameters import NO_GROUND
 
 HOIST_SPEED = 0.25          # m/s, rated hoist speed of the Table 1 lifts
 HOIST_START, HOIST_STOP = 0.5, 4.0
@@ -35,7 +36,6 @@ PAPER_STEP_TIME = 0.005     # s: drive.time_constant of the paper runs; with hoi
                             # 100 m/s2 the winch is within 1 % of its speed after about 25 ms, a step
                             # against the 0.8 Hz and 3.7 Hz modes that Table 1 shows
 PAPER_GROUND_Z = 0.0        # m: the site level on which the paper's load lies at t = 0
-NO_GROUND = -50.0           # m: load.ground_level that takes the load-ground contact out
 
 
 def paper_rope_length(params: dict) -> float:

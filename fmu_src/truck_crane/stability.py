@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from .model import CraneModel
+from .parameters import NO_GROUND
 from .statics import EquilibriumError, initial_state
 
 RATED_FRACTION = {0: 0.85, 1: 0.75}      # support.mode -> share of the tipping load
@@ -24,7 +25,7 @@ def static_state(params: dict, backend: str = "auto"):
     ``evaluate`` is the native evaluation where the model has one (the same equations,
     about ten times faster: the tipping-load bisection solves some 15 equilibria)."""
     # the load hangs free: no ground under it, whatever the boom's deflection
-    model = CraneModel(dict(params, **{"load.lift_case": 1, "load.ground_level": -50.0}), backend)
+    model = CraneModel(dict(params, **{"load.lift_case": 1, "load.ground_level": NO_GROUND}), backend)
     from .native import NativeStepper
     stepper = NativeStepper.for_model(model)
     evaluate = stepper.evaluate if stepper is not None else model.evaluate

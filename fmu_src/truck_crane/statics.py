@@ -13,7 +13,7 @@ import numpy as np
 
 from .loggers import LazyLogger
 from .model import ELASTIC, FORCE, I_LU, N_Q, N_X, CraneModel
-from .parameters import ParameterError
+from .parameters import NO_GROUND, ParameterError
 
 log = LazyLogger(__name__)     # logging: imported at the first message
 
@@ -37,7 +37,7 @@ def static_rope_length(model: CraneModel, q13: float, force: float) -> float:
 def unloaded_model(model: CraneModel) -> CraneModel:
     """The same crane with no load on its hook (the hook block hanging, no ground
     under it): the state from which the paper measures q8 and starts its case II."""
-    v = dict(model.par, **{"load.mass": 0.0, "load.lift_case": 1, "load.ground_level": -50.0})
+    v = dict(model.par, **{"load.mass": 0.0, "load.lift_case": 1, "load.ground_level": NO_GROUND})
     return CraneModel(v, backend=model.backend)
 
 

@@ -29,6 +29,7 @@ from .forces import rope_stiffness
 from .linearize import first_order_matrix, rk4_step_limits
 from .loggers import LazyLogger
 from .model import ELASTIC, ROPE_MIN, CraneModel
+from .parameters import NO_GROUND
 
 log = LazyLogger(__name__)     # logging: imported at the first message
 
@@ -102,7 +103,7 @@ def impact_modes(model: CraneModel, x0: np.ndarray) -> list[tuple[np.ndarray, st
 def hanging_state(model: CraneModel):
     """Static state with the load hanging on the taut rope (None if there is none)."""
     from .statics import EquilibriumError, initial_state
-    v = dict(model.par, **{"load.lift_case": 1, "load.ground_level": -50.0})
+    v = dict(model.par, **{"load.lift_case": 1, "load.ground_level": NO_GROUND})
     try:
         hanging = CraneModel(v, backend=model.backend)
         from .native import NativeStepper
