@@ -47,4 +47,4 @@ def test_truncates_into_a_short_buffer(tmp_path):
     lib.crane_repr.argtypes = [ctypes.c_double, ctypes.c_char_p, ctypes.c_size_t]
     buf = ctypes.create_string_buffer(b"\xff" * 8)
     lib.crane_repr(1.2345678, buf, 4)
-    assert buf.raw[:4] == b"1.2\0" and buf.raw[4:] == b"\xff" * 4
+    assert buf.raw[:4] == b"1.2\0" and buf.raw[4:8] == b"\xff" * 4
