@@ -37,6 +37,9 @@ typedef struct crane_model_store {
 } crane_model_store;
 
 /* ---- crane_params.c: the parameter table and resolve_parameters' checks ----------- */
+/* CRANE_PAR_<group>_<key> parameter indices (CRANE_PAR_load_mass), CRANE_P_* kinematic
+ * vector indices and the model constants: generated from the Python model */
+#include "crane_params_table.h"
 int crane_param_count(void);
 const crane_param_info *crane_param_table(void);
 int crane_param_index(const char *name);            /* -1 if unknown */
