@@ -54,6 +54,7 @@ int crane_params_check(const double *par, char *msg, size_t n);
 crane_model_store *crane_model_new(const double *par, char *msg, size_t n);
 void crane_model_free(crane_model_store *s);
 void crane_model_rebind(crane_model_store *s);      /* the struct's pointers into s */
+int crane_model_store_size(void);                  /* sizeof(crane_model_store), for ctypes twins */
 
 /* ---- crane_statics.c / crane_damping.c / crane_substep.c -------------------------- */
 /* statics.initial_state: x0 and the inputs it assumes (hoist force in force mode).
