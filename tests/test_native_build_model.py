@@ -31,6 +31,9 @@ NQ, NGEN, NP = 18, 15, 49
 #: lengths of the arrays the struct's pointers reach
 ARRAYS = {"p": NP, "W": NGEN * NGEN, "M_chassis": NQ * NQ, "C_modal": NQ * NQ}
 M_CHASSIS_RTOL = 1e-15
+#: from parameters.total_mass, a sum(): left to right up to Python 3.11 (as the C),
+#: compensated (Neumaier) from 3.12 on, where these may differ in the last bit
+SUM_FIELDS = ("weight", "weight_self")
 STRICT = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-fPIC", "-ffp-contract=off", "-fno-fast-math"]
 #: the generated kernels declare every input as a local, used or not
 GENERATED_RELAXED = ["-Wno-unused-variable", "-Wno-unused-parameter"]
@@ -146,6 +149,8 @@ def compare(lib, overrides):
                     assert list(map(bits, g)) == list(map(bits, w)), (name, g, w)
                 else:
                     assert g == w, (name, g, w)
+            elif isinstance(want, float) and name in SUM_FIELDS and sys.version_info >= (3, 12):
+                assert got == pytest.approx(want, rel=1e-15, abs=0), (name, got, want)
             elif isinstance(want, float):
                 assert bits(got) == bits(want), (name, got, want)
             else:

@@ -163,7 +163,8 @@ static int chassis_mass_matrix(const double *p, double *M)
     return 0;
 }
 
-/* parameters.total_mass / 1: crane, hook and load [kg] */
+/* parameters.total_mass: crane, hook and load [kg], summed left to right as Python
+ * 3.11's sum() does (3.12's compensated sum may differ in the last bit) */
 static double total_mass(const double *v)
 {
     static const int names[] = {
