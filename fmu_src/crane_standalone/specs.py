@@ -1,0 +1,74 @@
+"""Which FMUs have a standalone flavour: one :class:`StandaloneSpec` per FMU.
+
+Adding a model is one entry in :data:`STANDALONE_FMUS` (its C sources implement
+``fmi2/fmu_model.h`` and include ``<identifier>_config.h``). The SSP packages of
+:mod:`crane_cosim.ssp_packages` are built from standalone FMUs as soon as every FMU a
+package carries has an entry here (:func:`systems_available`).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple, Optional, Tuple
+
+from . import C_SOURCES
+
+
+class StandaloneSpec(NamedTuple):
+    """What the builder needs for one standalone FMU.
+
+    Parameters
+    ----------
+    name : str
+        modelName, the same as the pythonfmu flavour's (its slave class name).
+    table : str
+        ``module:attribute`` of its :class:`crane_fmi.variables.VariableTable` (imported
+        when needed, so that listing the specs imports no model).
+    sources : tuple of path
+        The model's C files (the generic layer is added by the builder).
+    include_dirs : tuple of path
+        Folders whose ``*.h`` the sources include (copied flat into ``sources/``).
+    description : str
+        ``fmiModelDescription@description``: the slave class's first docstring line.
+    default_experiment : tuple
+        (start, stop, step) as the slave's ``default_experiment_values``.
+    identifier : str, optional
+        modelIdentifier (binary name); default ``name``.
+    """
+
+    name: str
+    table: str
+    sources: Tuple[Path, ...]
+    include_dirs: Tuple[Path, ...]
+    description: str
+    default_experiment: Tuple[float, float, float]
+    identifier: Optional[str] = None
+
+    @property
+    def model_identifier(self) -> str:
+        return self.identifier or self.name
+
+    def variable_table(self):
+        import importlib
+        module, _, attribute = self.table.partition(":")
+        return getattr(importlib.import_module(module), attribute)
+
+
+#: The generic layer's C sources, in every standalone FMU.
+LAYER_DIR = C_SOURCES / "fmi2"
+
+STANDALONE_FMUS = {
+    "LuffHydraulics": StandaloneSpec(
+        "LuffHydraulics", "crane_fmi.tables.luff_hydraulics:TABLE",
+        (C_SOURCES / "luff_hydraulics" / "luff_hydraulics.c",), (),
+        "Luffing cylinder with proportional 4/3 valve, chamber pressure dynamics and load holding.",
+        (0.0, 10.0, 1e-3)),
+    # TruckCrane: one entry here, e.g.
+    # "TruckCrane": StandaloneSpec("TruckCrane", "crane_fmi.tables.truck_crane:TABLE", (...c files...),
+    #     (TRUCK_CRANE_NATIVE_SRC,), "18-coordinate truck-crane dynamics ...", DEFAULT_EXPERIMENT),
+}
+
+
+def systems_available(system_fmus: dict) -> list:
+    """The systems (of ``{system: FMU model names it carries}``) whose every FMU has a
+    standalone flavour."""
+    return [s for s, names in system_fmus.items() if all(n in STANDALONE_FMUS for n in names)]
