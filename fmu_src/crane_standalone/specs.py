@@ -62,6 +62,11 @@ STANDALONE_FMUS = {
         (C_SOURCES / "luff_hydraulics" / "luff_hydraulics.c",), (),
         "Luffing cylinder with proportional 4/3 valve, chamber pressure dynamics and load holding.",
         (0.0, 10.0, 1e-3)),
+    "CraneController": StandaloneSpec(
+        "CraneController", "crane_fmi.tables.crane_controller:TABLE",
+        (C_SOURCES / "crane_controller" / "crane_controller.c",), (),
+        "Operator command profiles, luff-angle PI, slew-speed control and load-moment limiter.",
+        (0.0, 20.0, 1e-2)),
     # TruckCrane: one entry here, e.g.
     # "TruckCrane": StandaloneSpec("TruckCrane", "crane_fmi.tables.truck_crane:TABLE", (...c files...),
     #     (TRUCK_CRANE_NATIVE_SRC,), "18-coordinate truck-crane dynamics ...", DEFAULT_EXPERIMENT),
