@@ -5,6 +5,7 @@ these two tuples. Names are public API.
 """
 from __future__ import annotations
 
+from types import SimpleNamespace
 from typing import NamedTuple
 
 
@@ -95,3 +96,54 @@ OUTPUTS: tuple[Signal, ...] = (
 
 INPUT_INDEX = {s.name: i for i, s in enumerate(INPUTS)}
 OUTPUT_INDEX = {s.name: i for i, s in enumerate(OUTPUTS)}
+
+
+def identifier(name: str) -> str:
+    """A signal name as a C and Python identifier: ``q[3]`` -> ``q_3``,
+    ``boom.tip.x`` -> ``boom_tip_x``, ``S0.force`` -> ``S0_force``."""
+    word = "".join(c if c.isalnum() else "_" for c in name)
+    while "__" in word:
+        word = word.replace("__", "_")
+    return word.strip("_")
+
+
+def families(signals) -> dict[str, tuple[int, int]]:
+    """Signals numbered 0, 1, ... n-1 in one place of their name and adjacent in
+    ``signals`` (``S0.force`` .. ``S3.force``), by the identifier of the name without
+    the number (``S_force``): (index of the first, n)."""
+    groups: dict[str, list[tuple[int, int]]] = {}
+    for k, s in enumerate(signals):
+        runs = list(_digit_runs(s.name))
+        if len(runs) == 1:
+            i, j = runs[0]
+            groups.setdefault(identifier(s.name[:i] + s.name[j:]), []).append((int(s.name[i:j]), k))
+    return {name: (members[0][1], len(members)) for name, members in groups.items()
+            if members == [(n, members[0][1] + n) for n in range(len(members))] and len(members) > 1}
+
+
+def _digit_runs(name: str):
+    i = 0
+    while i < len(name):
+        if name[i].isdigit():
+            j = i
+            while j < len(name) and name[j].isdigit():
+                j += 1
+            yield i, j
+            i = j
+        else:
+            i += 1
+
+
+def _index_namespace(signals):
+    """Index of each signal by :func:`identifier` and a slice per :func:`families`
+    entry: the names of native_src/crane_output_index.h without their prefix."""
+    names = {identifier(s.name): k for k, s in enumerate(signals)}
+    slices = {name: slice(first, first + n) for name, (first, n) in families(signals).items()}
+    if len(names) != len(signals) or set(names) & set(slices):
+        raise ValueError("two signals have the same identifier")
+    return SimpleNamespace(**names, **slices)
+
+
+#: output indices by name (``OUT.S0_force``, ``OUT.S_force`` = slice of S0..S3.force),
+#: as ``CRANE_OUT_S0_force`` / ``CRANE_OUT_S_force(i)`` in C
+OUT = _index_namespace(OUTPUTS)
