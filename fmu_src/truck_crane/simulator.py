@@ -12,8 +12,8 @@ from functools import partial
 
 import numpy as np
 
-from .model import FORCE, I_ED, I_EI, I_LU, I_VW, KINEMATIC, N_Q, N_X, ROPE_MIN, CraneModel
-from .signals import INPUT_INDEX, INPUTS, OUTPUTS
+from .model import FORCE, G_LOAD, G_TIP, I_ED, I_EI, I_LU, I_VW, KINEMATIC, N_Q, N_X, ROPE_MIN, CraneModel
+from .signals import INPUT_INDEX, INPUTS, OUT, OUTPUTS
 from .substep import choose_sub_step, warn_if_tiny
 from .native import ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_OUTPUTS_NAN, ADVANCE_TIPPED
 from .modal_damping import modal_damping_matrix
@@ -354,33 +354,34 @@ class CraneSimulator:
         q, qd = x[:N_Q], x[N_Q:2 * N_Q]
         v = m.par
         o = np.empty(len(OUTPUTS))
-        o[0:18], o[18:36] = q, qd
+        o[OUT.q], o[OUT.qd] = q, qd
         s = d["support"]
-        o[36:40] = s
-        o[40:44] = q[:4] <= 0.0
-        o[44] = s.min()
-        o[45] = s.min() / (m.carried_weight(d["on_ground"], d["rope"]) / 4)
-        o[46] = float(self.tipped)
-        o[47] = d["rope"]
-        o[48] = d["rope"] <= 0.0
-        o[49:52] = d["r"][14]
-        o[52] = d["on_ground"]
-        o[53:56] = d["r"][13]
-        o[56], o[57] = q[8] * q[15], q[7] * q[15]
-        o[58] = q[14]
-        o[59] = v["bearing.stiffness"] * (q[14] + v["bearing.damping_beta"] * qd[14])
-        o[60], o[61] = d["lc"], d["dlc"] * qd[12]
-        o[62] = d["drive"][12] / d["dlc"]
-        o[63], o[64] = d["drive"][11], d["drive"][12]
-        o[65] = d["rope"] / m.falls
-        o[66] = d["drive"][15]
-        o[67] = x[I_LU]
-        o[68] = d["at_stop"]
-        o[69], o[70] = d["T"], d["V"]
-        o[71], o[72] = x[I_ED], x[I_EI]
-        o[73] = q[8] - m.q8_unloaded
-        o[74:78] = s / pad_area(v)
-        o[78] = o[74:78].max() > v["ground.allowable_pressure"]
+        o[OUT.S_force] = s
+        o[OUT.S_lifted] = q[:4] <= 0.0
+        o[OUT.stability_min_support_force] = s.min()
+        o[OUT.stability_margin] = s.min() / (m.carried_weight(d["on_ground"], d["rope"]) / 4)
+        o[OUT.stability_tipped] = float(self.tipped)
+        o[OUT.rope_force] = d["rope"]
+        o[OUT.rope_slack] = d["rope"] <= 0.0
+        o[OUT.load_x], o[OUT.load_y], o[OUT.load_z] = d["r"][G_LOAD]
+        o[OUT.load_on_ground] = d["on_ground"]
+        o[OUT.boom_tip_x], o[OUT.boom_tip_y], o[OUT.boom_tip_z] = d["r"][G_TIP]
+        o[OUT.boom_deflection_vertical] = q[8] * q[15]
+        o[OUT.boom_deflection_horizontal] = q[7] * q[15]
+        o[OUT.bearing_tilt] = q[14]
+        o[OUT.bearing_moment] = v["bearing.stiffness"] * (q[14] + v["bearing.damping_beta"] * qd[14])
+        o[OUT.luff_cylinder_length], o[OUT.luff_cylinder_velocity] = d["lc"], d["dlc"] * qd[12]
+        o[OUT.luff_cylinder_force_required] = d["drive"][12] / d["dlc"]
+        o[OUT.slew_drive_torque], o[OUT.luff_drive_torque] = d["drive"][11], d["drive"][12]
+        o[OUT.hoist_drive_force] = d["rope"] / m.falls
+        o[OUT.telescope_drive_force] = d["drive"][15]
+        o[OUT.hoist_rope_unstretched] = x[I_LU]
+        o[OUT.drive_at_end_stop] = d["at_stop"]
+        o[OUT.energy_kinetic], o[OUT.energy_potential] = d["T"], d["V"]
+        o[OUT.energy_dissipated], o[OUT.energy_input] = x[I_ED], x[I_EI]
+        o[OUT.boom_dip_vertical_paper] = q[8] - m.q8_unloaded
+        o[OUT.S_pressure] = s / pad_area(v)
+        o[OUT.ground_pressure_exceeded] = o[OUT.S_pressure].max() > v["ground.allowable_pressure"]
         return o
 
     # ---- state ---------------------------------------------------------------------
@@ -437,8 +438,6 @@ class CraneSimulator:
 
 _STOP_NAMES = {12: "luff angle", 13: "hook (two-blocking: the hook block reached the boom head)",
                15: "boom length"}
-_TIPPED = [s.name for s in OUTPUTS].index("stability.tipped")
-_AT_STOP = [s.name for s in OUTPUTS].index("drive.at_end_stop")
+_TIPPED = OUT.stability_tipped
+_AT_STOP = OUT.drive_at_end_stop
 _TELE_CMD = INPUT_INDEX["telescope.speed_cmd"]
-assert [s.name for s in OUTPUTS][72] == "energy.input"
-assert [s.name for s in OUTPUTS][73] == "boom.dip_vertical_paper"
