@@ -163,8 +163,8 @@ def test_singular_mass_matrix_gives_nan_not_a_crash():
     model = CraneModel(backend="python")
     st = NativeStepper(model)
     x, u = initial_state(model)
-    st._M_ch[:] = 0.0
-    st._W[:] = 0.0                   # massless crane (the stepper's own copy): M_ff singular
+    st._arrays["M_chassis"][:] = 0.0
+    st._arrays["W"][:] = 0.0          # massless crane (the stepper's own copy): M_ff singular
     assert np.all(np.isnan(st.step(x, u, 0.01)))
 
 

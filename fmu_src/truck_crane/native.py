@@ -53,9 +53,9 @@ forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
                                 latch, outputs at the new state (the messages of
                                 SimulationError stay in Python)
 
-    struct crane_model          NativeStepper._constants (filled from CraneModel
-                                attributes: p, W, M_chassis, k_sup, c_sup, drives,
-                                limits, accel, ... and the parameters it reads)
+    struct crane_model          truck_crane.layout.CRANE_MODEL: each field, its C type
+    (crane_layout.h)            and how layout.fill_model gets it from a CraneModel;
+                                the ctypes twins here are built from the same entries
 
 Building and locating the library (file name with a source hash, build on first use,
 compile flags): :mod:`truck_crane.native_build`.
@@ -63,14 +63,13 @@ compile flags): :mod:`truck_crane.native_build`.
 from __future__ import annotations
 
 import ctypes
-import math
 import sys
 import threading
 import types
 
 import numpy as np
 
-from . import native_build
+from . import layout, native_build
 from .loggers import LazyLogger
 from .native_build import build_native, library_path   # noqa: F401  (public API)
 
@@ -124,14 +123,14 @@ def load_native() -> types.SimpleNamespace:
         if key in _cache:
             return _cache[key]
         lib = native_build.load_library()
-        p_names, layout = native_build.kernel_layout()
-        missing = set(KERNEL_NAMES) - set(layout)
+        p_names, kernel_sizes = native_build.kernel_layout()
+        missing = set(KERNEL_NAMES) - set(kernel_sizes)
         if missing:
             raise OSError(f"generated C source lacks kernels {sorted(missing)}")
         n_p = len(p_names)
-        ns = types.SimpleNamespace(name="native", P_NAMES=p_names, library=lib, layout=layout)
-        n_gen = layout["generators"][0][1] // 3
-        n_ch = layout["chassis"][0][1]
+        ns = types.SimpleNamespace(name="native", P_NAMES=p_names, library=lib, layout=kernel_sizes)
+        n_gen = kernel_sizes["generators"][0][1] // 3
+        n_ch = kernel_sizes["chassis"][0][1]
         ns.N_GEN, ns.N_CHASSIS = n_gen, n_ch
         vp = ctypes.c_void_p
         for name in KERNEL_NAMES:
@@ -183,7 +182,7 @@ def load_native() -> types.SimpleNamespace:
             ch(_ptr(q), _ptr(p), _ptr(m), _ptr(r), _ptr(J))
             return m, r, J
 
-        n_pm = layout["point_masses"][0][1]
+        n_pm = kernel_sizes["point_masses"][0][1]
         pm = lib.crane_point_masses
         pm.argtypes = [vp] * 2
 
@@ -195,88 +194,34 @@ def load_native() -> types.SimpleNamespace:
 
         ns.generators, ns.potential, ns.dissipation = generators, potential, dissipation
         ns.cylinder, ns.chassis, ns.point_masses = cylinder, chassis, point_masses
-        _check_layout(layout)
+        _check_kernel_sizes(kernel_sizes)
         _cache[key] = ns
         return ns
 
 
-def _check_layout(layout) -> None:
+def _check_kernel_sizes(kernel_sizes) -> None:
     expect = {"potential": [1, 18], "dissipation": [1, 18], "cylinder": [1, 1, 1]}
     for name, sizes in expect.items():
-        got = [s for _, s in layout[name]]
+        got = [s for _, s in kernel_sizes[name]]
         if got != sizes:
             raise OSError(f"generated kernel {name} has output sizes {got}, expected {sizes}")
-    n_gen = layout["generators"][0][1] // 3
-    if [s for _, s in layout["generators"]] != [3 * n_gen, 54 * n_gen, 3 * n_gen]:
-        raise OSError(f"generated kernel generators has unexpected sizes {layout['generators']}")
+    n_gen = kernel_sizes["generators"][0][1] // 3
+    if [s for _, s in kernel_sizes["generators"]] != [3 * n_gen, 54 * n_gen, 3 * n_gen]:
+        raise OSError(f"generated kernel generators has unexpected sizes {kernel_sizes['generators']}")
 
 
 # ---- the whole communication step in C ----------------------------------------------
-_NQ, _NX, _NU, _NOUT = 18, 40, 14, 79
-_ABI = 11                    # CRANE_STEP_ABI of native_src/crane_step.h
-#: crane_advance result codes (crane_step.h): < 0 failed step, >= 0 success flags
-ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT = -1, -2, -3
-ADVANCE_TIPPED, ADVANCE_OUTPUTS_NAN = 1, 2
-_D18 = ctypes.c_double * _NQ
-_I18 = ctypes.c_int * _NQ
+_CONSTANTS = {name: value for name, value, _ in layout.CONSTANTS}
+_NQ, _NX, _NU, _NOUT = (_CONSTANTS[k] for k in ("CRANE_NQ", "CRANE_NX", "CRANE_NU", "CRANE_NOUT"))
+#: crane_advance result codes (layout.ADVANCE_CODES): < 0 failed step, >= 0 success flags
+_ADVANCE = {name: value for name, value, _ in layout.ADVANCE_CODES}
+ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT = (_ADVANCE[k] for k in ("BAD_INPUT", "NON_FINITE", "LIFT"))
+ADVANCE_TIPPED, ADVANCE_OUTPUTS_NAN = _ADVANCE["TIPPED"], _ADVANCE["OUTPUTS_NAN"]
 
-
-class _CraneModel(ctypes.Structure):
-    """ctypes twin of ``struct crane_model`` (native_src/crane_step.h): same order."""
-
-    _fields_ = [
-        ("p", ctypes.c_void_p), ("W", ctypes.c_void_p), ("M_chassis", ctypes.c_void_p),
-        ("C_modal", ctypes.c_void_p),
-        ("lo", _D18), ("hi", _D18), ("accel", _D18),
-        ("tau", ctypes.c_double), ("hoist_max_accel", ctypes.c_double),
-        ("rope_min", ctypes.c_double), ("rope_max", ctypes.c_double),
-        ("k_sup", ctypes.c_double), ("c_sup", ctypes.c_double),
-        ("m_hook_load", ctypes.c_double), ("rope_EA", ctypes.c_double),
-        ("rope_dead", ctypes.c_double), ("rope_zeta", ctypes.c_double),
-        ("drum", ctypes.c_double * 3), ("lead_ref", ctypes.c_double),
-        ("ground_contact_z", ctypes.c_double), ("ground_k", ctypes.c_double),
-        ("ground_c", ctypes.c_double), ("ground_mu", ctypes.c_double),
-        ("air_density", ctypes.c_double), ("wind_cos", ctypes.c_double),
-        ("wind_sin", ctypes.c_double), ("wind_load_area", ctypes.c_double),
-        ("wind_boom_area", ctypes.c_double),
-        ("slew_friction", ctypes.c_double), ("slew_viscous", ctypes.c_double),
-        ("luff_friction", ctypes.c_double), ("tele_friction", ctypes.c_double),
-        ("hoist_friction", ctypes.c_double), ("rolling_resistance", ctypes.c_double),
-        ("weight", ctypes.c_double), ("eps_rot", ctypes.c_double), ("eps_lin", ctypes.c_double),
-        ("eps_slide", ctypes.c_double), ("damping_ramp", ctypes.c_double),
-        ("max_step", ctypes.c_double),
-        ("bearing_stiffness", ctypes.c_double), ("bearing_beta", ctypes.c_double),
-        ("max_lift", ctypes.c_double), ("tip_lift", ctypes.c_double),
-        ("q8_unloaded", ctypes.c_double),
-        ("pad_area", ctypes.c_double), ("allowable_pressure", ctypes.c_double),
-        ("weight_self", ctypes.c_double), ("weight_hook_load", ctypes.c_double),
-        ("hoist_mode", ctypes.c_int), ("falls", ctypes.c_int), ("tyres", ctypes.c_int),
-        ("slew_mode", ctypes.c_int), ("luff_mode", ctypes.c_int), ("tele_mode", ctypes.c_int),
-        ("travel_mode", ctypes.c_int),
-        ("g_origin", ctypes.c_int), ("g_tip", ctypes.c_int), ("g_load", ctypes.c_int),
-        ("g_boom_mid", ctypes.c_int), ("n_kin", ctypes.c_int), ("n_free", ctypes.c_int),
-        ("kin", _I18), ("free_", _I18),
-    ]
-
-
-class _CraneDiag(ctypes.Structure):
-    """ctypes twin of ``struct crane_diag``."""
-
-    _fields_ = [("M", ctypes.c_double * (_NQ * _NQ)), ("Q", _D18), ("h", _D18), ("drive", _D18),
-                ("r", ctypes.c_double * 45), ("vel", ctypes.c_double * 45),
-                ("support", ctypes.c_double * 4),
-                ("V", ctypes.c_double), ("T", ctypes.c_double), ("rope", ctypes.c_double),
-                ("lc", ctypes.c_double), ("dlc", ctypes.c_double),
-                ("on_ground", ctypes.c_int), ("at_stop", ctypes.c_int)]
-
-
-class _AdvanceInfo(ctypes.Structure):
-    """ctypes twin of ``struct crane_advance_info``."""
-
-    _fields_ = [("lift", ctypes.c_double), ("index", ctypes.c_int), ("n_sub", ctypes.c_int),
-                ("reuse_valid", ctypes.c_int), ("reused", ctypes.c_int),
-                ("reuse_x", ctypes.c_double * _NX), ("reuse_u", ctypes.c_double * _NU),
-                ("reuse_xdot", ctypes.c_double * _NX)]
+# ctypes twins of the structs, built from the same description as crane_layout.h
+_CraneModel = layout.structure("crane_model")
+_CraneDiag = layout.structure("crane_diag")
+_AdvanceInfo = layout.structure("crane_advance_info")
 
 
 # generator layout assemble_mass_frame() (crane_step.c) is written for
@@ -323,7 +268,6 @@ class NativeStepper:
     """
 
     def __init__(self, model):
-        from . import forces as F
         from . import model as M
         lib = load_native().library
         lib.crane_model_size.restype = ctypes.c_int
@@ -331,70 +275,20 @@ class NativeStepper:
         lib.crane_diag_size.restype = ctypes.c_int
         lib.crane_step_abi.restype = ctypes.c_int
         lib.crane_advance_info_size.restype = ctypes.c_int
-        if lib.crane_step_abi() != _ABI:
-            raise OSError(f"the library's native step has ABI {lib.crane_step_abi()}, this module {_ABI}")
-        if lib.crane_model_size() != ctypes.sizeof(_CraneModel):
-            raise OSError("struct crane_model in the library does not match native._CraneModel")
-        if lib.crane_diag_size() != ctypes.sizeof(_CraneDiag):
-            raise OSError("struct crane_diag in the library does not match native._CraneDiag")
-        if lib.crane_advance_info_size() != ctypes.sizeof(_AdvanceInfo):
-            raise OSError("struct crane_advance_info in the library does not match native._AdvanceInfo")
-        if lib.crane_model_ngen() != M.N_GEN or (M.N_Q, M.N_X) != (_NQ, _NX):
+        if lib.crane_step_abi() != layout.ABI_TAG:
+            raise OSError(f"the library's native step has ABI tag {lib.crane_step_abi():#x}, this "
+                          f"package's layout {layout.ABI_TAG:#x} (rebuild it from these sources)")
+        for name, twin in (("crane_model", _CraneModel), ("crane_diag", _CraneDiag),
+                           ("crane_advance_info", _AdvanceInfo)):
+            if getattr(lib, f"{name}_size")() != ctypes.sizeof(twin):
+                raise OSError(f"struct {name} in the library does not match its ctypes twin")
+        if lib.crane_model_ngen() != M.N_GEN:
             raise OSError("the native step was written for other model dimensions")
-        if (M.I_LU, M.I_VW, M.I_ED, M.I_EI) != (36, 37, 38, 39):
-            raise OSError("the native step was written for another state layout")
         _check_frame_layout(model)
-        v = model.par
-        # arrays the struct points to: keep references on self
-        self._p = np.array(model.p, dtype=np.float64, order="C")        # copies: a snapshot
-        self._W = np.array(model.W, dtype=np.float64, order="C")
-        self._M_ch = np.array(model.M_chassis, dtype=np.float64, order="C")
         c = _CraneModel()
-        c.p, c.W, c.M_chassis = _ptr(self._p), _ptr(self._W), _ptr(self._M_ch)
-        # not a copy: the simulator's initialization fills the model's array in place
-        if not (model.C_modal.flags.c_contiguous and model.C_modal.dtype == np.float64):
-            raise ValueError("CraneModel.C_modal must be a C-contiguous float64 array")
-        self._C = model.C_modal
-        c.C_modal = _ptr(self._C)
-        for i, (lo, hi) in model.limits.items():
-            c.lo[i], c.hi[i] = lo, hi
-        for i, a in model.accel.items():
-            c.accel[i] = a
-        c.tau, c.hoist_max_accel = model.tau, v["hoist.max_accel"]
-        c.rope_min, c.rope_max = M.ROPE_MIN, M.ROPE_MAX
-        c.k_sup, c.c_sup = model.k_sup, model.c_sup
-        c.m_hook_load, c.rope_EA = model.m_hook_load, v["hoist.rope_EA"]
-        c.rope_dead, c.rope_zeta = v["hoist.dead_length"], v["hoist.damping_ratio"]
-        c.drum[:] = [float(d) for d in model.drum]
-        c.lead_ref = model.lead_ref
-        c.ground_contact_z = model.ground_contact_z
-        c.ground_k, c.ground_c = v["load.ground_stiffness"], v["load.ground_damping"]
-        c.ground_mu = v["load.friction_coefficient"]
-        c.air_density = v["environment.air_density"]
-        c.wind_cos, c.wind_sin = math.cos(v["wind.direction"]), math.sin(v["wind.direction"])
-        c.wind_load_area, c.wind_boom_area = v["wind.load_area"], v["wind.boom_area"]
-        c.slew_friction, c.slew_viscous = v["slew.friction_torque"], v["slew.viscous"]
-        c.luff_friction, c.tele_friction = v["luff.friction_torque"], v["telescope.friction_force"]
-        c.hoist_friction = v["hoist.friction_force"]
-        c.rolling_resistance, c.weight = v["travel.rolling_resistance"], model.weight
-        c.eps_rot, c.eps_lin = F.EPS_ROT, F.EPS_LIN
-        c.eps_slide = getattr(F, "EPS_SLIDE", F.EPS_LIN)       # optional in forces.py
-        c.damping_ramp = getattr(F, "DAMPING_RAMP", 0.0)       # 0: damper acts at once
-        c.max_step = v["solver.max_step"]
-        c.bearing_stiffness, c.bearing_beta = v["bearing.stiffness"], v["bearing.damping_beta"]
-        c.max_lift, c.tip_lift = v["stability.max_lift"], v["stability.tip_lift"]
-        c.q8_unloaded = model.q8_unloaded
-        c.weight_self, c.weight_hook_load = model.weight_self, model.weight_hook_load
-        c.pad_area = v["support.pad_area_tyre"] if v["support.mode"] == 1 else v["support.pad_area_outrigger"]
-        c.allowable_pressure = v["ground.allowable_pressure"]
-        c.hoist_mode, c.falls, c.tyres = model.hoist_mode, model.falls, int(bool(model.tyres))
-        c.slew_mode, c.luff_mode = int(v["slew.mode"]), int(v["luff.mode"])
-        c.tele_mode, c.travel_mode = int(v["telescope.mode"]), int(v["travel.mode"])
-        c.g_origin, c.g_tip, c.g_load, c.g_boom_mid = M.G_ORIGIN, M.G_TIP, M.G_LOAD, M.G_BOOM_MID
-        kin, free = list(model.drives.kinematic), list(model.drives.free)
-        c.n_kin, c.n_free = len(kin), len(free)
-        c.kin[:len(kin)] = [int(i) for i in kin]
-        c.free_[:len(free)] = [int(i) for i in free]
+        # the arrays c points to (p, W, M_chassis: copies; C_modal: the model's own,
+        # which the simulator's initialization fills in place): kept alive here
+        self._arrays = layout.fill_model(model, c)
         self._c = c
         self._cp = ctypes.addressof(c)
         vp = ctypes.c_void_p

@@ -50,9 +50,14 @@ __all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64",
            "library_name", "source_hash", "load_library", "kernel_layout", "parse_kernel_layout"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c", PACKAGE_DIR / "native_src" / "crane_step.c",
-           PACKAGE_DIR / "native_src" / "crane_mass.c", PACKAGE_DIR / "native_src" / "crane_outputs.c")
-HEADERS = (PACKAGE_DIR / "native_src" / "crane_step.h",)
+#: the library's sources, listed (not globbed: native_src also holds C files of other
+#: builds, e.g. a standalone FMU's, that this library must not take in)
+SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c",
+           *(PACKAGE_DIR / "native_src" / name for name in ("crane_step.c", "crane_mass.c",
+                                                            "crane_outputs.c")))
+#: every header the sources include (their text is part of the source hash);
+#: crane_layout.h is generated from truck_crane/layout.py
+HEADERS = tuple(PACKAGE_DIR / "native_src" / name for name in ("crane_step.h", "crane_layout.h"))
 #: beside the libraries: the hash of the sources they were built from (written with
 #: the layout file; read where the sources are not, as inside an FMU)
 HASH_FILE = "source_hash.txt"

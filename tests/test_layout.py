@@ -1,0 +1,155 @@
+"""The data layout written once (truck_crane/layout.py).
+
+The C structs are generated from the description, the ctypes twins and the fill built
+from it; these tests compile the generated header into a small C program (under
+AddressSanitizer and UBSan) and compare what C sees with what Python sees, field by
+field.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from truck_crane import layout, native
+from truck_crane.derivation import layout_headers
+from truck_crane.model import CraneModel
+from truck_crane.signals import OUTPUTS
+
+SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer")
+CC = shutil.which("gcc") or shutil.which("cc")
+
+
+# ---- the ABI tag -------------------------------------------------------------------
+def swapped(struct_name: str, a: str, b: str) -> dict:
+    entries = list(layout.STRUCTS[struct_name])
+    names = [getattr(e, "name", None) for e in entries]
+    i, j = names.index(a), names.index(b)
+    assert entries[i].ctype == entries[j].ctype and entries[i].length == entries[j].length
+    entries[i], entries[j] = entries[j], entries[i]
+    return {**layout.STRUCTS, struct_name: tuple(entries)}
+
+
+@pytest.mark.parametrize("struct_name, a, b", [("crane_model", "k_sup", "c_sup"),
+                                               ("crane_model", "slew_mode", "luff_mode"),
+                                               ("crane_model", "lo", "hi"),
+                                               ("crane_diag", "V", "T"),
+                                               ("crane_advance_info", "reuse_x", "reuse_xdot")])
+def test_swapping_two_fields_of_one_type_changes_the_abi_tag(struct_name, a, b):
+    changed = swapped(struct_name, a, b)
+    assert sum(map(ctypes.sizeof, (layout.structure(n) for n in layout.STRUCTS))) > 0
+    assert layout.abi_text(changed) != layout.abi_text()
+    assert layout.abi_tag(changed) != layout.ABI_TAG
+
+
+def test_the_abi_tag_follows_the_outputs(monkeypatch):
+    import truck_crane.layout as L
+    reordered = (OUTPUTS[1], OUTPUTS[0]) + OUTPUTS[2:]
+    monkeypatch.setattr(L, "OUTPUTS", reordered)
+    assert L.abi_tag() != L.ABI_TAG
+
+
+def test_a_library_with_another_abi_tag_is_not_used(monkeypatch, caplog):
+    model = CraneModel(backend="native")
+    assert native.NativeStepper.for_model(model) is not None
+    monkeypatch.setattr(layout, "ABI_TAG", layout.ABI_TAG ^ 1)
+    with pytest.raises(OSError, match="ABI tag"):
+        native.NativeStepper(model)
+    assert native.NativeStepper.for_model(model) is None      # the simulator steps in Python
+
+
+def test_the_library_reports_the_generated_tag():
+    lib = native.load_native().library
+    lib.crane_step_abi.restype = ctypes.c_int
+    assert lib.crane_step_abi() == layout.ABI_TAG
+    assert f"#define CRANE_STEP_ABI 0x{layout.ABI_TAG:08x}\n" in layout_headers.LAYOUT_H.read_text()
+
+
+# ---- the description itself ---------------------------------------------------------
+def test_every_crane_model_field_has_a_fill_and_names_are_unique():
+    for name, struct in layout.STRUCTS.items():
+        names = [f.name for f in layout.fields(struct)]
+        assert len(names) == len(set(names)), name
+        assert {f.ctype for f in layout.fields(struct)} <= {"double", "int", "const double *"}
+    assert all(f.fill is not None for f in layout.fields(layout.CRANE_MODEL))
+    assert not any(f.fill for n in ("crane_diag", "crane_advance_info") for f in layout.fields(layout.STRUCTS[n]))
+
+
+@pytest.mark.parametrize("params", [{}, {"hoist.mode": 0}, {"support.mode": 1, "travel.mode": 1},
+                                    {"slew.mode": 1, "luff.mode": 1, "telescope.mode": 1}])
+def test_fill_model_writes_every_element(params):
+    model = CraneModel(params, backend="python")
+    c = native._CraneModel()
+    ctypes.memset(ctypes.addressof(c), 0xA5, ctypes.sizeof(c))
+    arrays = layout.fill_model(model, c)
+    raw = bytes(memoryview(c).cast("B"))
+    for f in layout.fields(layout.CRANE_MODEL):
+        member = getattr(native._CraneModel, f.name)
+        size = ctypes.sizeof(ctypes.c_int if f.ctype == "int" else ctypes.c_double)
+        if f.ctype == "const double *":
+            size = ctypes.sizeof(ctypes.c_void_p)
+        for k in range(layout.length(f)):
+            chunk = raw[member.offset + k * size:member.offset + (k + 1) * size]
+            assert chunk != b"\xa5" * size, f"crane_model.{f.name}[{k}] not filled"
+    # the pointers point at the arrays kept; p, W, M_chassis are copies, C_modal the model's
+    assert c.C_modal == model.C_modal.ctypes.data
+    for name in ("p", "W", "M_chassis"):
+        np.testing.assert_array_equal(arrays[name], getattr(model, name))
+        assert getattr(c, name) == arrays[name].ctypes.data != np.asarray(getattr(model, name)).ctypes.data
+    assert [c.kin[i] for i in range(c.n_kin)] == list(model.drives.kinematic)
+    assert [c.free_[i] for i in range(c.n_free)] == list(model.drives.free)
+
+
+def test_a_non_contiguous_shared_array_is_refused():
+    model = CraneModel(backend="python")
+    model.C_modal = np.zeros((18, 36))[:, ::2]
+    with pytest.raises(ValueError, match="C_modal"):
+        layout.fill_model(model, native._CraneModel())
+
+
+# ---- C against Python: offsets ------------------------------------------------------------
+def driver_source() -> str:
+    lines = ["#include <stddef.h>", "#include <stdio.h>", '#include "crane_step.h"', "int main(void) {"]
+    for name in layout.STRUCTS:
+        for f in layout.fields(layout.STRUCTS[name]):
+            lines.append(f'printf("offset {name} {f.name} %zu %zu\\n", offsetof({name}, {f.name}), '
+                         f'sizeof(((const {name} *)0)->{f.name}));')
+        lines.append(f'printf("size {name} %zu\\n", sizeof({name}));')
+    lines += ["return 0;", "}"]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="module")
+def c_report(tmp_path_factory):
+    """Output of the driver compiled against the generated header."""
+    if CC is None:
+        pytest.fail("no C compiler")
+    d = tmp_path_factory.mktemp("layout_c")
+    (d / "driver.c").write_text(driver_source())
+    exe = d / "driver"
+    src = layout_headers.NATIVE_SRC
+    built = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", *SANITIZE, "-I", str(src),
+                            str(d / "driver.c"), "-o", str(exe), "-lm"],
+                           capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True)
+    assert out.stderr == ""
+    report = {}
+    for line in out.stdout.splitlines():
+        kind, key, *values = line.split(" ")
+        if kind == "offset":                       # offset STRUCT FIELD offset size
+            key = f"{key}.{values.pop(0)}"
+        report[(kind, key)] = [int(v) for v in values]
+    return report
+
+
+def test_the_ctypes_twins_have_the_c_offsets_and_sizes(c_report):
+    for name in layout.STRUCTS:
+        twin = layout.structure(name)
+        assert c_report[("size", name)] == [ctypes.sizeof(twin)]
+        for f in layout.fields(layout.STRUCTS[name]):
+            member = getattr(twin, f.name)
+            assert c_report[("offset", f"{name}.{f.name}")] == [member.offset, member.size], f.name
