@@ -584,7 +584,7 @@ static int schur_vectors(int nn, double *H, double *V, double *d, double *e)
 static void normalize_vector(int n, int j, double *vr, double *vi)
 {
     double nrm = 0.0, big = -1.0, cr = 1.0, ci = 0.0, a;
-    int i;
+    int i, ib = 0;
     for (i = 0; i < n; i++) {
         const double re = vr[i * n + j], im = vi[i * n + j];
         const double m2 = re * re + im * im;
@@ -593,6 +593,7 @@ static void normalize_vector(int n, int j, double *vr, double *vi)
             big = m2;
             cr = re;
             ci = im;
+            ib = i;
         }
     }
     nrm = sqrt(nrm);
@@ -613,6 +614,7 @@ static void normalize_vector(int n, int j, double *vr, double *vi)
         vr[i * n + j] = (re * cr - im * ci) / nrm;
         vi[i * n + j] = (re * ci + im * cr) / nrm;
     }
+    vi[ib * n + j] = 0.0;          /* real, not real to rounding (as dgeev) */
 }
 
 int crane_eigen(int n, double *A, double *wr, double *wi, double *vr, double *vi)
