@@ -67,5 +67,10 @@ int crane_modal_damping(crane_model_store *s, const double *x0, char *msg, size_
 /* substep.choose_sub_step: the sub-step and the parameter that limits it. 0 or 1. */
 int crane_choose_sub_step(crane_model_store *s, const double *x0, double *h, char *cause,
                           size_t cause_n, char *msg, size_t n);
+/* warn_if_tiny's text: 1 with the warning in msg if the sub-step h is below
+ * substep.TINY, else 0 with msg "" (the FMU logs it; it may contain no '%'). */
+int crane_sub_step_warning(const crane_model_store *s, double h, const char *cause, char *msg, size_t n);
+/* linearize.rk4_step_limits for one eigenvalue re + i im (HUGE_VAL: never limits). */
+double crane_rk4_step_limit(double re, double im);
 
 #endif
