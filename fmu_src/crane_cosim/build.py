@@ -1,5 +1,9 @@
 """Build everything a user runs: the three FMUs and the SSP packages, into ``dist/``.
 
+``dist/standalone/`` gets the standalone flavour (C, no Python inside) of the FMUs
+that have one (:mod:`crane_standalone`), and the SSP packages built from them once
+every FMU of a package has one.
+
 ``truck-crane build`` and ``python build_fmu.py`` both call :func:`main`.  Names
 given to ``--only`` are FMU model names (``TruckCrane``, ``LuffHydraulics``,
 ``CraneController``) or SSP system names (``luff_hydraulics``, ``load_limiter``,
@@ -22,7 +26,8 @@ from . import ssp_packages
 from .fmu_run import project_modules_kept
 from .shipped import default_dist, ssp_source_dir
 
-__all__ = ["FMUS", "SYSTEMS", "NAMES", "BuildError", "select", "build", "main", "add_arguments"]
+__all__ = ["FMUS", "SYSTEMS", "NAMES", "STANDALONE", "BuildError", "select", "build", "build_standalone", "main",
+           "add_arguments"]
 
 _SLAVES = Path(crane_fmi.__file__).resolve().parent / "slaves"
 _FMI = Path(crane_fmi.__file__).resolve().parent
@@ -104,6 +109,41 @@ def build(dest=None, only=None, verbose=False, log=print) -> list[Path]:
         path = ssp_packages.build_package(system, dest, dest, sources=ssp_source_dir())
         log(f"built {path} ({path.stat().st_size / 1e3:.0f} kB)")
         built.append(path)
+    built += build_standalone(dest / STANDALONE, fmus, systems, verbose, log)
+    return built
+
+
+#: Folder of ``dest`` for the standalone (C, no Python) flavour of the FMUs and the SSP
+#: packages built from them (crane_standalone).
+STANDALONE = "standalone"
+
+
+def build_standalone(dest, fmus, systems, verbose=False, log=print) -> list[Path]:
+    """The standalone flavour of the selected FMUs (those crane_standalone.specs lists)
+    and of the selected SSP packages whose every FMU has one, into ``dest``; a package
+    waits until all its FMUs have a standalone flavour (an entry in STANDALONE_FMUS)."""
+    from crane_standalone.builder import build_standalone as build_one
+    from crane_standalone.specs import STANDALONE_FMUS, systems_available
+
+    dest = Path(dest)
+    packages = systems_available({s: ssp_packages.system_fmus(s, ssp_source_dir()) for s in systems})
+    needed = [n for n in fmus if n in STANDALONE_FMUS]
+    for system in packages:     # the FMUs a package carries, where not built yet
+        needed += [n for n in ssp_packages.system_fmus(system, ssp_source_dir())
+                   if n not in needed and not (dest / f"{n}.fmu").is_file()]
+    built = []
+    for name in [n for n in STANDALONE_FMUS if n in needed]:
+        path = build_one(STANDALONE_FMUS[name], dest, quiet=not verbose)
+        if not verbose:
+            log(f"built {path} ({path.stat().st_size / 1e3:.0f} kB)")
+        built.append(path)
+    for system in packages:
+        path = ssp_packages.build_package(system, dest, dest, sources=ssp_source_dir())
+        log(f"built {path} ({path.stat().st_size / 1e3:.0f} kB)")
+        built.append(path)
+    if verbose:
+        for system in [s for s in systems if s not in packages]:
+            log(f"{STANDALONE}/{system}.ssp waits for standalone flavours of all its FMUs")
     return built
 
 

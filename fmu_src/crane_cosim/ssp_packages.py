@@ -47,7 +47,7 @@ BUILD_COMMAND = "python build_fmu.py"
 """How a user builds the FMUs and the archives into dist/ (quoted in error messages)."""
 
 __all__ = ["SYSTEMS", "BUILD_COMMAND", "ad16_parameter_set", "hydraulics_from_crane", "build_package", "build_all",
-           "generated_sources"]
+           "generated_sources", "system_fmus"]
 
 
 def _text(value) -> str:
@@ -168,6 +168,12 @@ def _bindings(ssd_path: Path):
 def _fmu_sources(ssd_path: Path) -> list[str]:
     root = etree.parse(str(ssd_path)).getroot()
     return [c.get("source") for c in root.iter(f"{{{SSD}}}Component")]
+
+
+def system_fmus(system: str, sources: Path = SOURCES) -> list[str]:
+    """Model names of the FMUs the package ``system`` carries (any of its .ssd files)."""
+    src = Path(sources) / system
+    return sorted({Path(s).stem for ssd in sorted(src.glob("*.ssd")) for s in _fmu_sources(ssd)})
 
 
 def generated_sources(source_dir: Path) -> dict:
