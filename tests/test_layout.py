@@ -1,9 +1,9 @@
-"""The data layout written once (truck_crane/layout.py).
+"""The data layout written once (truck_crane/layout.py, signals.py).
 
-The C structs are generated from the description, the ctypes twins and the fill built
-from it; these tests compile the generated header into a small C program (under
-AddressSanitizer and UBSan) and compare what C sees with what Python sees, field by
-field.
+The C structs and output index are generated from the description, the ctypes twins and
+the fill built from it; these tests compile the generated headers into a small C
+program (under AddressSanitizer and UBSan) and compare what C sees with what Python
+sees, field by field and output by output.
 """
 from __future__ import annotations
 
@@ -17,7 +17,8 @@ import pytest
 from truck_crane import layout, native
 from truck_crane.derivation import layout_headers
 from truck_crane.model import CraneModel
-from truck_crane.signals import OUTPUTS
+from truck_crane.signals import OUTPUT_INDEX, OUTPUTS, families, identifier
+from truck_crane.simulator import CraneSimulator
 
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer")
 CC = shutil.which("gcc") or shutil.which("cc")
@@ -110,21 +111,46 @@ def test_a_non_contiguous_shared_array_is_refused():
         layout.fill_model(model, native._CraneModel())
 
 
-# ---- C against Python: offsets ------------------------------------------------------------
+def test_python_output_constants_are_the_signal_order():
+    from truck_crane.signals import OUT
+    for k, s in enumerate(OUTPUTS):
+        assert getattr(OUT, identifier(s.name)) == k == OUTPUT_INDEX[s.name]
+    assert OUT.S_force == slice(OUTPUT_INDEX["S0.force"], OUTPUT_INDEX["S3.force"] + 1)
+    assert OUT.q == slice(0, 18) and OUT.qd == slice(18, 36)
+    assert set(families(OUTPUTS)) == {"q", "qd", "S_force", "S_lifted", "S_pressure"}
+
+
+def test_crane_outputs_writes_every_output():
+    sim = CraneSimulator(backend="native")
+    sim.initialize()
+    st = sim._stepper
+    o = np.full(len(OUTPUTS), -7.25e300)
+    st._outputs(st._cp, st.x.ctypes.data, st.u.ctypes.data, 0, o.ctypes.data)
+    missing = [OUTPUTS[k].name for k in np.flatnonzero(o == -7.25e300)]
+    assert not missing
+
+
+# ---- C against Python: offsets, output indices --------------------------------------------
 def driver_source() -> str:
-    lines = ["#include <stddef.h>", "#include <stdio.h>", '#include "crane_step.h"', "int main(void) {"]
+    lines = ["#include <stddef.h>", "#include <stdio.h>", '#include "crane_output_index.h"',
+             '#include "crane_step.h"', "int main(void) {"]
     for name in layout.STRUCTS:
         for f in layout.fields(layout.STRUCTS[name]):
             lines.append(f'printf("offset {name} {f.name} %zu %zu\\n", offsetof({name}, {f.name}), '
                          f'sizeof(((const {name} *)0)->{f.name}));')
         lines.append(f'printf("size {name} %zu\\n", sizeof({name}));')
+    for s in OUTPUTS:
+        lines.append(f'printf("output {s.name} %d\\n", CRANE_OUT_{identifier(s.name)});')
+    for fam, (_, n) in families(OUTPUTS).items():
+        lines.append(f'printf("family {fam} %d %d %d\\n", CRANE_OUT_{fam}(0), CRANE_OUT_{fam}({n} - 1), '
+                     f'CRANE_OUT_{fam}_N);')
     lines += ["return 0;", "}"]
     return "\n".join(lines) + "\n"
 
 
 @pytest.fixture(scope="module")
 def c_report(tmp_path_factory):
-    """Output of the driver compiled against the generated header."""
+    """Output of the driver compiled against the generated headers."""
     if CC is None:
         pytest.fail("no C compiler")
     d = tmp_path_factory.mktemp("layout_c")
@@ -153,3 +179,10 @@ def test_the_ctypes_twins_have_the_c_offsets_and_sizes(c_report):
         for f in layout.fields(layout.STRUCTS[name]):
             member = getattr(twin, f.name)
             assert c_report[("offset", f"{name}.{f.name}")] == [member.offset, member.size], f.name
+
+
+def test_the_c_output_index_is_the_signal_order(c_report):
+    for s in OUTPUTS:
+        assert c_report[("output", s.name)] == [OUTPUT_INDEX[s.name]]
+    for fam, (first, n) in families(OUTPUTS).items():
+        assert c_report[("family", fam)] == [first, first + n - 1, n]

@@ -55,9 +55,10 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c",
            *(PACKAGE_DIR / "native_src" / name for name in ("crane_step.c", "crane_mass.c",
                                                             "crane_outputs.c")))
-#: every header the sources include (their text is part of the source hash);
-#: crane_layout.h is generated from truck_crane/layout.py
-HEADERS = tuple(PACKAGE_DIR / "native_src" / name for name in ("crane_step.h", "crane_layout.h"))
+#: every header the sources include (their text is part of the source hash); the two
+#: generated ones come from truck_crane/layout.py and signals.py
+HEADERS = tuple(PACKAGE_DIR / "native_src" / name
+                for name in ("crane_step.h", "crane_layout.h", "crane_output_index.h"))
 #: beside the libraries: the hash of the sources they were built from (written with
 #: the layout file; read where the sources are not, as inside an FMU)
 HASH_FILE = "source_hash.txt"

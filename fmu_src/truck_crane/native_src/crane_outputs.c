@@ -9,9 +9,15 @@
 #include <math.h>
 #include <string.h>
 
+#include "crane_output_index.h"
 #include "crane_step.h"
 
 #define NQ CRANE_NQ
+
+/* the families this file copies and loops over have the sizes it assumes */
+typedef char crane_assert_q_family[CRANE_OUT_q_N == NQ && CRANE_OUT_qd_N == NQ ? 1 : -1];
+typedef char crane_assert_support_families[CRANE_OUT_S_force_N == 4 && CRANE_OUT_S_lifted_N == 4
+                                           && CRANE_OUT_S_pressure_N == 4 ? 1 : -1];
 
 /* simulator.SIDES: front, rear, left, right support pairs */
 static const int SIDES[4][2] = {{0, 1}, {2, 3}, {0, 2}, {1, 3}};
@@ -69,46 +75,48 @@ static int outputs_and_rhs(const crane_model *m, const double *x, const double *
     int i;
 
     *singular = crane_evaluate(m, x, u, xdot, &d);   /* singular M: NaN drive forces, caught below */
-    r_load = d.r + 3 * 14;                /* generator 14: load centre (as simulator.py) */
-    r_tip = d.r + 3 * 13;                 /* generator 13: boom tip */
-    memcpy(o, q, NQ * sizeof(double));                   /* q[0..17] */
-    memcpy(o + 18, qd, NQ * sizeof(double));             /* qd[0..17] */
+    r_load = d.r + 3 * m->g_load;         /* load centre (simulator.py: generator 14) */
+    r_tip = d.r + 3 * m->g_tip;           /* boom tip (generator 13) */
+    memcpy(o + CRANE_OUT_q(0), q, NQ * sizeof(double));
+    memcpy(o + CRANE_OUT_qd(0), qd, NQ * sizeof(double));
     for (i = 0; i < 4; i++) {
-        o[36 + i] = d.support[i];                         /* S{i}.force */
-        o[40 + i] = flag(q[i] <= 0.0);                    /* S{i}.lifted */
+        o[CRANE_OUT_S_force(i)] = d.support[i];
+        o[CRANE_OUT_S_lifted(i)] = flag(q[i] <= 0.0);
     }
     s_min = min4_nan(d.support);
-    o[44] = s_min;                                        /* stability.min_support_force */
-    o[45] = s_min / (crane_carried_weight(m, d.on_ground, d.rope) / 4.0);   /* stability.margin */
-    o[46] = flag(tipped);                                 /* stability.tipped */
-    o[47] = d.rope;                                       /* rope.force */
-    o[48] = flag(d.rope <= 0.0);                          /* rope.slack */
-    for (i = 0; i < 3; i++) {
-        o[49 + i] = r_load[i];                            /* load.x, y, z */
-        o[53 + i] = r_tip[i];                             /* boom.tip.x, y, z */
-    }
-    o[52] = flag(d.on_ground);                            /* load.on_ground */
-    o[56] = q[8] * q[15];                                 /* boom.deflection_vertical */
-    o[57] = q[7] * q[15];                                 /* boom.deflection_horizontal */
-    o[58] = q[14];                                        /* bearing.tilt */
-    o[59] = m->bearing_stiffness * (q[14] + m->bearing_beta * qd[14]);   /* bearing.moment */
-    o[60] = d.lc;                                         /* luff.cylinder_length */
-    o[61] = d.dlc * qd[12];                               /* luff.cylinder_velocity */
-    o[62] = d.drive[12] / d.dlc;                          /* luff.cylinder_force_required */
-    o[63] = d.drive[11];                                  /* slew.drive_torque */
-    o[64] = d.drive[12];                                  /* luff.drive_torque */
-    o[65] = d.rope / m->falls;                            /* hoist.drive_force */
-    o[66] = d.drive[15];                                  /* telescope.drive_force */
-    o[67] = x[CRANE_I_LU];                                /* hoist.rope_unstretched */
-    o[68] = flag(d.at_stop);                              /* drive.at_end_stop */
-    o[69] = d.T;                                          /* energy.kinetic */
-    o[70] = d.V;                                          /* energy.potential */
-    o[71] = x[CRANE_I_ED];                                /* energy.dissipated */
-    o[72] = x[CRANE_I_EI];                                /* energy.input */
-    o[73] = q[8] - m->q8_unloaded;                        /* boom.dip_vertical_paper */
+    o[CRANE_OUT_stability_min_support_force] = s_min;
+    o[CRANE_OUT_stability_margin] = s_min / (crane_carried_weight(m, d.on_ground, d.rope) / 4.0);
+    o[CRANE_OUT_stability_tipped] = flag(tipped);
+    o[CRANE_OUT_rope_force] = d.rope;
+    o[CRANE_OUT_rope_slack] = flag(d.rope <= 0.0);
+    o[CRANE_OUT_load_x] = r_load[0];
+    o[CRANE_OUT_load_y] = r_load[1];
+    o[CRANE_OUT_load_z] = r_load[2];
+    o[CRANE_OUT_load_on_ground] = flag(d.on_ground);
+    o[CRANE_OUT_boom_tip_x] = r_tip[0];
+    o[CRANE_OUT_boom_tip_y] = r_tip[1];
+    o[CRANE_OUT_boom_tip_z] = r_tip[2];
+    o[CRANE_OUT_boom_deflection_vertical] = q[8] * q[15];
+    o[CRANE_OUT_boom_deflection_horizontal] = q[7] * q[15];
+    o[CRANE_OUT_bearing_tilt] = q[14];
+    o[CRANE_OUT_bearing_moment] = m->bearing_stiffness * (q[14] + m->bearing_beta * qd[14]);
+    o[CRANE_OUT_luff_cylinder_length] = d.lc;
+    o[CRANE_OUT_luff_cylinder_velocity] = d.dlc * qd[12];
+    o[CRANE_OUT_luff_cylinder_force_required] = d.drive[12] / d.dlc;
+    o[CRANE_OUT_slew_drive_torque] = d.drive[11];
+    o[CRANE_OUT_luff_drive_torque] = d.drive[12];
+    o[CRANE_OUT_hoist_drive_force] = d.rope / m->falls;
+    o[CRANE_OUT_telescope_drive_force] = d.drive[15];
+    o[CRANE_OUT_hoist_rope_unstretched] = x[CRANE_I_LU];
+    o[CRANE_OUT_drive_at_end_stop] = flag(d.at_stop);
+    o[CRANE_OUT_energy_kinetic] = d.T;
+    o[CRANE_OUT_energy_potential] = d.V;
+    o[CRANE_OUT_energy_dissipated] = x[CRANE_I_ED];
+    o[CRANE_OUT_energy_input] = x[CRANE_I_EI];
+    o[CRANE_OUT_boom_dip_vertical_paper] = q[8] - m->q8_unloaded;
     for (i = 0; i < 4; i++)
-        o[74 + i] = d.support[i] / m->pad_area;           /* S{i}.pressure */
-    o[78] = flag(max4_nan(o + 74) > m->allowable_pressure);   /* ground.pressure_exceeded */
+        o[CRANE_OUT_S_pressure(i)] = d.support[i] / m->pad_area;
+    o[CRANE_OUT_ground_pressure_exceeded] = flag(max4_nan(o + CRANE_OUT_S_pressure(0)) > m->allowable_pressure);
     for (i = 0; i < CRANE_NOUT; i++)
         if (!isfinite(o[i]))
             return 0;

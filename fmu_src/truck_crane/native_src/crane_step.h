@@ -60,8 +60,8 @@ int crane_step_from(const crane_model *m, const double *x, const double *u, doub
 double crane_carried_weight(const crane_model *m, int on_ground, double f_rope);
 
 /* The output vector o[CRANE_NOUT] of CraneSimulator._compute_outputs at state x with
- * inputs u (tipped: the stability.tipped latch). Returns 1 if every output is finite,
- * else 0. */
+ * inputs u (tipped: the stability.tipped latch), indexed by crane_output_index.h.
+ * Returns 1 if every output is finite, else 0. */
 int crane_outputs(const crane_model *m, const double *x, const double *u, int tipped, double *o);
 
 int crane_advance_info_size(void);
