@@ -1,15 +1,18 @@
-"""The data layout written once (truck_crane/layout.py, signals.py).
+"""The data layout written once (truck_crane/layout.py) and the step's checks in C.
 
 The C structs and output index are generated from the description, the ctypes twins and
 the fill built from it; these tests compile the generated headers into a small C
 program (under AddressSanitizer and UBSan) and compare what C sees with what Python
-sees, field by field and output by output.
+sees, field by field and output by output, and compare ``crane_check_step`` with the
+Python slave's own ``do_step`` checks.
 """
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 import subprocess
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -46,10 +49,13 @@ def test_swapping_two_fields_of_one_type_changes_the_abi_tag(struct_name, a, b):
     assert layout.abi_tag(changed) != layout.ABI_TAG
 
 
-def test_the_abi_tag_follows_the_outputs(monkeypatch):
+def test_the_abi_tag_follows_the_outputs_and_the_tolerance(monkeypatch):
     import truck_crane.layout as L
     reordered = (OUTPUTS[1], OUTPUTS[0]) + OUTPUTS[2:]
     monkeypatch.setattr(L, "OUTPUTS", reordered)
+    assert L.abi_tag() != L.ABI_TAG
+    monkeypatch.setattr(L, "OUTPUTS", OUTPUTS)
+    monkeypatch.setattr(L, "STEP_TIME_TOLERANCE", 2e-9)
     assert L.abi_tag() != L.ABI_TAG
 
 
@@ -130,10 +136,42 @@ def test_crane_outputs_writes_every_output():
     assert not missing
 
 
-# ---- C against Python: offsets, output indices --------------------------------------------
+# ---- C against Python: offsets, output indices, the step's checks -----------------------
+def slave_verdict(t, t_last, h) -> int:
+    """What crane_fmi.slave_base.TableSlave._do_step says of the step, as a check code."""
+    from crane_fmi.slave_base import TableSlave
+    errors = []
+    stub = SimpleNamespace(failed=False, _terminated=False, _initialized=True, time=t_last,
+                           report_error=errors.append, advance=lambda t, h: None,
+                           step_results_finite=lambda: True)
+    if TableSlave._do_step(stub, t, h):
+        return native.CHECK.OK
+    assert len(errors) == 1
+    return native.CHECK.STEP_SIZE if "step size" in errors[0] else native.CHECK.TIME
+
+
+def c_double(x: float) -> str:
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    return x.hex()
+
+
+TOL = layout.STEP_TIME_TOLERANCE
+CASES = [(t_last + d, t_last, h)
+         for t_last in (0.0, 1.0, 1e6, -3.5, math.nan, math.inf)
+         for d in (0.0, 0.5 * TOL * max(1.0, abs(t_last)), -0.99 * TOL * max(1.0, abs(t_last)),
+                   2.0 * TOL * max(1.0, abs(t_last)), -1.5 * TOL * max(1.0, abs(t_last)), math.nan)
+         for h in (0.01, 0.0, -0.01, math.nan, math.inf, 5e-324)]
+U_CASES = [([1.0, 2.0], None, None), ([1.0, math.nan], None, None), ([math.inf, 0.0], None, None),
+           ([1.0, 2.0], [0.0, 0.0], [2.0, 2.0]), ([1.0, 2.5], [0.0, 0.0], [2.0, 2.0]),
+           ([-0.1, 1.0], [0.0, 0.0], [2.0, 2.0]), ([], None, None)]
+
+
 def driver_source() -> str:
-    lines = ["#include <stddef.h>", "#include <stdio.h>", '#include "crane_output_index.h"',
-             '#include "crane_step.h"', "int main(void) {"]
+    lines = ["#include <math.h>", "#include <stddef.h>", "#include <stdio.h>",
+             '#include "crane_output_index.h"', '#include "crane_step.h"', "int main(void) {", "int bad;"]
     for name in layout.STRUCTS:
         for f in layout.fields(layout.STRUCTS[name]):
             lines.append(f'printf("offset {name} {f.name} %zu %zu\\n", offsetof({name}, {f.name}), '
@@ -144,13 +182,26 @@ def driver_source() -> str:
     for fam, (_, n) in families(OUTPUTS).items():
         lines.append(f'printf("family {fam} %d %d %d\\n", CRANE_OUT_{fam}(0), CRANE_OUT_{fam}({n} - 1), '
                      f'CRANE_OUT_{fam}_N);')
-    lines += ["return 0;", "}"]
+    for k, (t, t_last, h) in enumerate(CASES):
+        lines.append(f'printf("check {k} %d\\n", crane_check_step({c_double(t)}, {c_double(t_last)}, '
+                     f'{c_double(h)}, 0, NULL, NULL, NULL, &bad));')
+    for k, (u, lo, hi) in enumerate(U_CASES):
+        arrays = [f"const double a{k}_{i}[] = {{{', '.join(map(c_double, v))}}};" for i, v in enumerate((u, lo, hi))
+                  if v]
+        names = [f"a{k}_{i}" if v else "NULL" for i, v in enumerate((u, lo, hi))]
+        lines += ["{"] + arrays + [f'int r = crane_check_step(1.0, 1.0, 0.01, {len(u)}, {", ".join(names)}, &bad);',
+                                   f'printf("inputs {k} %d %d\\n", r, bad);', "}"]
+    lines += ['printf("argument missing %d\\n", crane_check_step(0.0, 0.0, 0.01, 3, NULL, NULL, NULL, &bad));',
+              'printf("argument negative %d\\n", crane_check_step(0.0, 0.0, 0.01, -1, NULL, NULL, NULL, NULL));',
+              "{ const double lower[1] = {0.0};",
+              'printf("argument one_bound %d\\n", crane_check_step(0.0, 0.0, 0.01, 0, NULL, lower, NULL, NULL)); }',
+              "return 0;", "}"]
     return "\n".join(lines) + "\n"
 
 
 @pytest.fixture(scope="module")
 def c_report(tmp_path_factory):
-    """Output of the driver compiled against the generated headers."""
+    """Output of the driver compiled against the generated headers with crane_checks.c."""
     if CC is None:
         pytest.fail("no C compiler")
     d = tmp_path_factory.mktemp("layout_c")
@@ -158,7 +209,7 @@ def c_report(tmp_path_factory):
     exe = d / "driver"
     src = layout_headers.NATIVE_SRC
     built = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", *SANITIZE, "-I", str(src),
-                            str(d / "driver.c"), "-o", str(exe), "-lm"],
+                            str(d / "driver.c"), str(src / "crane_checks.c"), "-o", str(exe), "-lm"],
                            capture_output=True, text=True)
     assert built.returncode == 0, built.stderr
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True)
@@ -186,3 +237,35 @@ def test_the_c_output_index_is_the_signal_order(c_report):
         assert c_report[("output", s.name)] == [OUTPUT_INDEX[s.name]]
     for fam, (first, n) in families(OUTPUTS).items():
         assert c_report[("family", fam)] == [first, first + n - 1, n]
+
+
+def test_crane_check_step_decides_as_the_python_slave(c_report):
+    verdicts = {native.CHECK.OK: 0, native.CHECK.STEP_SIZE: 0, native.CHECK.TIME: 0}
+    for k, (t, t_last, h) in enumerate(CASES):
+        expected = slave_verdict(t, t_last, h)
+        verdicts[expected] += 1
+        assert c_report[("check", str(k))] == [expected], (t, t_last, h)
+        assert native.check_step(t, t_last, h) == (expected, -1), (t, t_last, h)   # the library's
+    assert min(verdicts.values()) >= 10          # every outcome is exercised
+
+
+def test_crane_check_step_checks_the_inputs(c_report):
+    got = [tuple(c_report[("inputs", str(k))]) for k in range(len(U_CASES))]
+    assert got == [(native.CHECK.OK, -1), (native.CHECK.INPUT, 1), (native.CHECK.INPUT, 0),
+                   (native.CHECK.OK, -1), (native.CHECK.INPUT, 1), (native.CHECK.INPUT, 0),
+                   (native.CHECK.OK, -1)]
+    assert [native.check_step(1.0, 1.0, 0.01, *case) for case in U_CASES] == got
+    for what in ("missing", "negative", "one_bound"):
+        assert c_report[("argument", what)] == [native.CHECK.ARGUMENT], what
+
+
+def test_crane_advance_refuses_a_bad_step_size_and_names_a_bad_input():
+    sim = CraneSimulator(backend="native")
+    sim.initialize()
+    st = sim._bind_native()
+    x0 = st.x.copy()
+    for h in (0.0, -0.01, math.nan, math.inf):
+        assert st.advance(h, sim.sub_step, False) == native.ADVANCE_BAD_STEP
+    st.u[3] = math.nan
+    assert st.advance(0.01, sim.sub_step, False) == native.ADVANCE_BAD_INPUT and st.info.index == 3
+    np.testing.assert_array_equal(st.x, x0)       # the state is kept

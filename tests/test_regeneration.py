@@ -31,3 +31,5 @@ def test_a_changed_description_makes_the_layout_files_stale(monkeypatch):
     assert layout_headers.stale() == [layout_headers.LAYOUT_H]
     monkeypatch.undo()
     assert layout_headers.stale() == []
+    monkeypatch.setattr(layout, "STEP_TIME_TOLERANCE", 1e-8)
+    assert set(layout_headers.stale()) == {layout_headers.LAYOUT_H, layout_headers.SLAVE_BASE}

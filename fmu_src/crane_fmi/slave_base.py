@@ -74,6 +74,10 @@ from . import fmu_state  # noqa: E402
 from .variables import VariableTable  # noqa: E402
 
 _le = operator.le
+#: a step must start where the last one ended, |t - t_last| <= this * max(1, |t_last|):
+#: generated from truck_crane/layout.py (python -m truck_crane.derivation.layout_headers),
+#: the tolerance of crane_check_step (the Python FMUs bundle no truck_crane to read it from)
+STEP_TIME_TOLERANCE = 1e-09
 _TYPE_CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _TYPE_CODES = {"Real": 0, "Integer": 1, "Boolean": 2}
 
@@ -298,7 +302,7 @@ class TableSlave:
         if not (step_size > 0.0 and math.isfinite(step_size)):
             self.report_error(f"communication step size {step_size!r} is not a positive finite number")
             return False
-        if not abs(current_time - self.time) <= 1e-9 * max(1.0, abs(self.time)):
+        if not abs(current_time - self.time) <= STEP_TIME_TOLERANCE * max(1.0, abs(self.time)):
             self.report_error(f"do_step at t={current_time!r} refused: the last step ended at "
                               f"t={self.time!r} (steps must follow each other; restore a state to go back)")
             return False

@@ -8,13 +8,15 @@ One description of what Python and the C kernel (``native_src``) share:
   value comes from a :class:`~truck_crane.model.CraneModel` (``fill``). A plain string
   in the tuple is a comment heading the fields after it.
 * :data:`CONSTANTS` (dimensions and state indices), :data:`MODES` (drive modes),
-  :data:`ADVANCE_CODES` (the results of ``crane_advance``).
+  :data:`ADVANCE_CODES` and :data:`CHECK_CODES` (the results of ``crane_advance`` and
+  ``crane_check_step``), :data:`STEP_TIME_TOLERANCE`.
 * :data:`ABI_TAG` - a CRC of all of it and of the signal names (``signals``): the
   library reports the tag it was compiled with (``crane_step_abi()``), and
   :mod:`truck_crane.native` loads no library whose tag differs.
 
 From it ``python -m truck_crane.derivation.layout_headers`` writes
-``native_src/crane_layout.h`` (``tests/test_regeneration.py`` fails when it is stale); at import this module
+``native_src/crane_layout.h`` and ``native_src/crane_output_index.h``
+(``tests/test_regeneration.py`` fails when they are stale); at import this module
 builds the ctypes twins of the structs (:func:`structure`), and :func:`fill_model`
 fills a ``crane_model`` from a CraneModel. A new model constant for the C kernel is
 one :class:`Field` here. Bump :data:`REVISION` when a C function's signature or
@@ -34,11 +36,15 @@ from . import model as M
 from .signals import INPUTS, OUTPUTS
 
 __all__ = ["Field", "CONSTANTS", "CRANE_MODEL", "CRANE_DIAG", "CRANE_ADVANCE_INFO", "STRUCTS",
-           "MODES", "ADVANCE_CODES", "REVISION", "ABI_TAG",
+           "MODES", "ADVANCE_CODES", "CHECK_CODES", "STEP_TIME_TOLERANCE", "REVISION", "ABI_TAG",
            "abi_text", "abi_tag", "fields", "length", "structure", "fill_model"]
 
 #: of the C functions' signatures and meanings (crane_step.h); part of the ABI tag
 REVISION = 12
+
+#: a step must start where the last one ended: |t - t_last| <= this * max(1, |t_last|)
+#: (crane_check_step, the FMU slaves: crane_fmi.slave_base)
+STEP_TIME_TOLERANCE = 1e-9
 
 
 class Field(NamedTuple):
@@ -233,8 +239,18 @@ ADVANCE_CODES: tuple[tuple[str, int, str], ...] = (
     ("BAD_INPUT", -1, "info->index: the first non-finite input"),
     ("NON_FINITE", -2, "the solution became non-finite"),
     ("LIFT", -3, "info->index, info->lift: a support lifted beyond max_lift"),
+    ("BAD_STEP", -4, "h is not a positive finite number"),
     ("TIPPED", 1, "success flag: the stability.tipped latch is set"),
     ("OUTPUTS_NAN", 2, "success flag: an output is not finite"),
+)
+
+#: crane_check_step results (CRANE_CHECK_*), in the order the checks are made
+CHECK_CODES: tuple[tuple[str, int, str], ...] = (
+    ("OK", 0, "the step may run"),
+    ("STEP_SIZE", 1, "h is not a positive finite number"),
+    ("TIME", 2, "t is not where the last step ended"),
+    ("INPUT", 3, "*bad: the first input not finite or outside [lower, upper]"),
+    ("ARGUMENT", 4, "n_u < 0, or inputs missing"),
 )
 
 
@@ -259,14 +275,15 @@ def length(f: Field) -> int:
 def abi_text(structs: dict | None = None) -> str:
     """Everything the library and this package must agree on, as text: the revision,
     the constants, the structs' fields with their resolved types and lengths, the
-    result codes and the signal names in order."""
-    lines = [f"revision {REVISION}"]
+    result codes, the step tolerance and the signal names in order."""
+    lines = [f"revision {REVISION}", f"step_time_tolerance {STEP_TIME_TOLERANCE!r}"]
     lines += [f"constant {n} {v}" for n, v, _ in CONSTANTS]
     for name, struct in (structs or STRUCTS).items():
         lines.append(f"struct {name}")
         lines += [f"  {f.ctype} {f.name}[{length(f) if f.length else ''}]" for f in fields(struct)]
     lines += [f"mode {n} {v}" for n, v, _ in MODES]
     lines += [f"advance {n} {v}" for n, v, _ in ADVANCE_CODES]
+    lines += [f"check {n} {v}" for n, v, _ in CHECK_CODES]
     lines += [f"input {i} {s.name}" for i, s in enumerate(INPUTS)]
     lines += [f"output {i} {s.name}" for i, s in enumerate(OUTPUTS)]
     return "\n".join(lines) + "\n"

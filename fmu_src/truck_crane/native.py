@@ -53,6 +53,11 @@ forces.py or simulator.py change; ``tests/test_native_step.py`` compares them)::
                                 latch, outputs at the new state (the messages of
                                 SimulationError stay in Python)
 
+    crane_checks.c              Python
+    ------------------------    ----------------------------------------------------
+    crane_check_step()          the checks of crane_fmi.slave_base.TableSlave.do_step
+                                (step size, time) and of CraneSimulator.step (inputs)
+
     struct crane_model          truck_crane.layout.CRANE_MODEL: each field, its C type
     (crane_layout.h)            and how layout.fill_model gets it from a CraneModel;
                                 the ctypes twins here are built from the same entries
@@ -75,7 +80,7 @@ from .native_build import build_native, library_path   # noqa: F401  (public API
 
 log = LazyLogger(__name__)     # logging: imported at the first message
 
-__all__ = ["build_native", "load_native", "library_path", "NativeStepper"]
+__all__ = ["build_native", "load_native", "library_path", "check_step", "NativeStepper"]
 
 KERNEL_NAMES = ("generators", "potential", "dissipation", "cylinder", "chassis", "point_masses")
 
@@ -215,8 +220,11 @@ _CONSTANTS = {name: value for name, value, _ in layout.CONSTANTS}
 _NQ, _NX, _NU, _NOUT = (_CONSTANTS[k] for k in ("CRANE_NQ", "CRANE_NX", "CRANE_NU", "CRANE_NOUT"))
 #: crane_advance result codes (layout.ADVANCE_CODES): < 0 failed step, >= 0 success flags
 _ADVANCE = {name: value for name, value, _ in layout.ADVANCE_CODES}
-ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT = (_ADVANCE[k] for k in ("BAD_INPUT", "NON_FINITE", "LIFT"))
+ADVANCE_BAD_INPUT, ADVANCE_NON_FINITE, ADVANCE_LIFT, ADVANCE_BAD_STEP = (
+    _ADVANCE[k] for k in ("BAD_INPUT", "NON_FINITE", "LIFT", "BAD_STEP"))
 ADVANCE_TIPPED, ADVANCE_OUTPUTS_NAN = _ADVANCE["TIPPED"], _ADVANCE["OUTPUTS_NAN"]
+#: crane_check_step result codes (layout.CHECK_CODES)
+CHECK = types.SimpleNamespace(**{name: value for name, value, _ in layout.CHECK_CODES})
 
 # ctypes twins of the structs, built from the same description as crane_layout.h
 _CraneModel = layout.structure("crane_model")
@@ -249,6 +257,24 @@ def _check_frame_layout(model) -> None:
     if np.any(J[:4][:, :, other]) or np.any(J[4:14][:, :, loose]):
         raise OSError("the native mass assembly expects the upper frame and boom coordinates "
                       f"{_FRAME_COLS} / {_BOOM_COLS}")
+
+
+def check_step(t: float, t_last: float, h: float, u=(), lower=None, upper=None) -> tuple[int, int]:
+    """``crane_check_step`` of the library: (a :data:`CHECK` code, the index of the
+    failing input or -1) for a step from t to t + h after one that ended at t_last."""
+    lib = load_native().library
+    f = lib.crane_check_step
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.c_double] * 3 + [ctypes.c_int] + [ctypes.c_void_p] * 4
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    bounds = [None if b is None else np.ascontiguousarray(b, dtype=np.float64) for b in (lower, upper)]
+    for b in bounds:
+        if b is not None and b.size != u.size:
+            raise ValueError(f"bounds of {b.size} values for {u.size} inputs")
+    bad = ctypes.c_int(-2)
+    code = f(float(t), float(t_last), float(h), u.size, u.ctypes.data if u.size else None,
+             *[None if b is None else b.ctypes.data for b in bounds], ctypes.byref(bad))
+    return code, bad.value
 
 
 class NativeStepper:
@@ -324,6 +350,7 @@ class NativeStepper:
         self._outputs = lib.crane_outputs
         self._outputs.argtypes = [vp, vp, vp, ctypes.c_int, vp]
         self._outputs.restype = ctypes.c_int
+        self._check = lib.crane_check_step
 
     @classmethod
     def for_model(cls, model):
@@ -395,10 +422,12 @@ class NativeStepper:
     def c_binding(self) -> dict:
         """Addresses for C code that calls ``crane_advance`` on this stepper's buffers
         itself, as :meth:`advance` does (valid while the stepper lives): ``model``,
-        ``x``, ``u``, ``out``, ``info`` (and ``info_size``), ``advance`` (the function)."""
+        ``x``, ``u``, ``out``, ``info`` (and ``info_size``), ``advance`` (the function)
+        and ``check`` (``crane_check_step``, the step's checks before it)."""
         return dict(model=self._cp, x=_ptr(self.x), u=_ptr(self.u), out=self._p_out, info=self._p_info,
                     info_size=ctypes.sizeof(self.info),
-                    advance=ctypes.cast(self._advance, ctypes.c_void_p).value)
+                    advance=ctypes.cast(self._advance, ctypes.c_void_p).value,
+                    check=ctypes.cast(self._check, ctypes.c_void_p).value)
 
     def fill_outputs(self, tipped: bool) -> bool:
         """Outputs at ``self.x``, ``self.u`` into ``self.out``; True if all are finite."""

@@ -54,7 +54,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 #: builds, e.g. a standalone FMU's, that this library must not take in)
 SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c",
            *(PACKAGE_DIR / "native_src" / name for name in ("crane_step.c", "crane_mass.c",
-                                                            "crane_outputs.c")))
+                                                            "crane_outputs.c", "crane_checks.c")))
 #: every header the sources include (their text is part of the source hash); the two
 #: generated ones come from truck_crane/layout.py and signals.py
 HEADERS = tuple(PACKAGE_DIR / "native_src" / name

@@ -5,7 +5,7 @@
 
 /* ABI tag: CRC-32 of the layout (truck_crane.layout.abi_text). crane_step_abi() returns
  * it; truck_crane.native loads no library whose tag is not layout.ABI_TAG. */
-#define CRANE_STEP_ABI 0x16dfd903
+#define CRANE_STEP_ABI 0x2c6aff1c
 
 #define CRANE_NQ 18          /* generalized coordinates */
 #define CRANE_NX 40          /* state: q, qd, l_u, v_w, E_diss, E_in */
@@ -16,6 +16,9 @@
 #define CRANE_I_ED 38        /* state index: dissipated energy */
 #define CRANE_I_EI 39        /* state index: input energy */
 #define CRANE_NOUT 79        /* outputs (signals.OUTPUTS order) */
+
+/* a step must start where the last one ended: |t - t_last| <= this * max(1, |t_last|) */
+#define CRANE_STEP_TIME_TOLERANCE 1e-09
 
 /* drive modes (crane_model.hoist_mode, slew_mode, ...) */
 enum {
@@ -29,8 +32,18 @@ enum {
     CRANE_ADVANCE_BAD_INPUT = -1,    /* info->index: the first non-finite input */
     CRANE_ADVANCE_NON_FINITE = -2,   /* the solution became non-finite */
     CRANE_ADVANCE_LIFT = -3,         /* info->index, info->lift: a support lifted beyond max_lift */
+    CRANE_ADVANCE_BAD_STEP = -4,     /* h is not a positive finite number */
     CRANE_ADVANCE_TIPPED = 1,        /* success flag: the stability.tipped latch is set */
     CRANE_ADVANCE_OUTPUTS_NAN = 2    /* success flag: an output is not finite */
+};
+
+/* crane_check_step results, in the order of the checks */
+enum {
+    CRANE_CHECK_OK = 0,              /* the step may run */
+    CRANE_CHECK_STEP_SIZE = 1,       /* h is not a positive finite number */
+    CRANE_CHECK_TIME = 2,            /* t is not where the last step ended */
+    CRANE_CHECK_INPUT = 3,           /* *bad: the first input not finite or outside [lower, upper] */
+    CRANE_CHECK_ARGUMENT = 4         /* n_u < 0, or inputs missing */
 };
 
 typedef struct crane_model {

@@ -146,11 +146,16 @@ int crane_advance(const crane_model *m, double *x, const double *u, double h, do
     info->lift = 0.0;
     info->index = -1;
     info->n_sub = 0;
-    for (i = 0; i < CRANE_NU; i++) {
-        if (!isfinite(u[i])) {
-            info->index = i;
-            return CRANE_ADVANCE_BAD_INPUT;
-        }
+    if (m == NULL || x == NULL || u == NULL || o == NULL)
+        return CRANE_ADVANCE_BAD_INPUT;      /* info->index -1: an argument is missing */
+    /* the step's checks but the time, which the caller keeps */
+    switch (crane_check_step(0.0, 0.0, h, CRANE_NU, u, NULL, NULL, &info->index)) {
+    case CRANE_CHECK_OK:
+        break;
+    case CRANE_CHECK_STEP_SIZE:
+        return CRANE_ADVANCE_BAD_STEP;
+    default:
+        return CRANE_ADVANCE_BAD_INPUT;
     }
     info->reused = info->reuse_valid && memcmp(info->reuse_x, x, sizeof info->reuse_x) == 0
                    && memcmp(info->reuse_u, u, sizeof info->reuse_u) == 0;

@@ -66,11 +66,25 @@ int crane_outputs(const crane_model *m, const double *x, const double *u, int ti
 
 int crane_advance_info_size(void);
 
-/* The whole of CraneSimulator.step on the native path: input check, crane_step, the
- * finiteness and max-lift checks, then (only on success) the new state written to x,
- * the tipping latch and the outputs at the new state written to o. Returns a
- * CRANE_ADVANCE_* code; info may be NULL. */
+/* The whole of CraneSimulator.step on the native path: the step's checks
+ * (crane_check_step: h, inputs finite), crane_step, the finiteness and max-lift
+ * checks, then (only on success) the new state written to x, the tipping latch and
+ * the outputs at the new state written to o. Returns a CRANE_ADVANCE_* code; info may
+ * be NULL. */
 int crane_advance(const crane_model *m, double *x, const double *u, double h, double sub_step,
                   int tipped, double *o, crane_advance_info *info);
+
+/* ---- crane_checks.c ----------------------------------------------------------------- */
+
+/* The checks before a communication step from t to t + h, one definition for every
+ * caller (crane_advance, the FMU shim's fast path, a standalone FMU; the Python slaves
+ * make the same checks with the same CRANE_STEP_TIME_TOLERANCE, and their messages):
+ * h positive and finite; t where the last step ended, |t - t_last| <= tolerance *
+ * max(1, |t_last|); each of the n_u inputs u finite and, where lower and upper are
+ * given (not NULL), within [lower[i], upper[i]]. Returns CRANE_CHECK_OK or the first
+ * check that fails; *bad (if bad is not NULL) is then the failing input's index, else
+ * -1. */
+int crane_check_step(double t, double t_last, double h, int n_u, const double *u,
+                     const double *lower, const double *upper, int *bad);
 
 #endif
