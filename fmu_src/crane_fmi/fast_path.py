@@ -5,7 +5,8 @@ step. On Linux the FMU's C shim (``shim_src/fast_path.c``) can run those steps i
 after every step the slave completed, and after its initialization, :class:`FastPath`
 hands the shim the slave's value array, the native stepper's buffers and the scalars
 a step moves. The shim then answers fmi2SetReal of inputs in range, fmi2GetReal,
-fmi2GetBoolean and fmi2DoStep with the same checks and the same ``crane_advance`` call
+fmi2GetBoolean and fmi2DoStep with the same checks (``crane_check_step`` of the
+native library, with the slave's time tolerance) and the same ``crane_advance`` call
 on the same buffers (the results are the same bits), and hands everything else --
 each call it does not answer, each step in which Python has something to do -- back
 to the slave, calling :meth:`FastPath.sync` first.
@@ -22,7 +23,7 @@ import weakref
 
 import numpy as np
 
-ABI = 1                                    # FAST_PATH_ABI in fast_path.h
+ABI = 2                                    # FAST_PATH_ABI in fast_path.h
 _MAX_BOX = _MAX_STOPS = 4
 _d, _i, _p = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
 #: fast_sync_fn: (slave time, simulator time, tipped, steps run in C)
@@ -35,7 +36,7 @@ class _Spec(ctypes.Structure):
                 ("lower", _p), ("upper", _p), ("input_first", _i), ("n_inputs", _i),
                 ("output_first", _i), ("n_outputs", _i), ("model", _p), ("x", _p), ("u", _p),
                 ("out", _p), ("info", _p), ("nx", _i), ("info_size", _i), ("advance", _p),
-                ("sub_step", _d), ("tipped", _i), ("time", _d), ("sim_time", _d),
+                ("check", _p), ("sub_step", _d), ("tipped", _i), ("time", _d), ("sim_time", _d),
                 ("n_box", _i), ("box_index", _i * _MAX_BOX), ("box_lo", _d * _MAX_BOX),
                 ("box_hi", _d * _MAX_BOX), ("n_stops", _i), ("stop_index", _i * _MAX_STOPS),
                 ("stop_lo", _d * _MAX_STOPS), ("stop_hi", _d * _MAX_STOPS), ("sync", SYNC)]
@@ -108,7 +109,7 @@ class FastPath:
         s = self._spec
         if sim is not self._simulator:       # pointers change with the simulator only
             s.model, s.x, s.u, s.out, s.info = b["model"], b["x"], b["u"], b["out"], b["info"]
-            s.nx, s.info_size, s.advance = b["nx"], b["info_size"], b["advance"]
+            s.nx, s.info_size, s.advance, s.check = b["nx"], b["info_size"], b["advance"], b["check"]
             self._simulator = sim
         box, stops = b["damping_box"], b["stops"]
         if len(box) > _MAX_BOX or len(stops) > _MAX_STOPS:

@@ -21,8 +21,6 @@
 
 #include "fast_path.h"
 
-enum { ADVANCE_TIPPED = 1, ADVANCE_OUTPUTS_NAN = 2 };   /* crane_step.h */
-
 /* The instance whose call is with Python in this thread: the one an attach is for. */
 static __thread FastPath *current;
 
@@ -32,7 +30,7 @@ void fast_leave(void) { current = NULL; }
 static int spec_usable(const FastPathSpec *p)
 {
     return p->abi == FAST_PATH_ABI && p->size == (int)sizeof *p && p->values && p->is_input && p->lower &&
-           p->upper && p->model && p->x && p->u && p->out && p->info && p->advance && p->sync &&
+           p->upper && p->model && p->x && p->u && p->out && p->info && p->advance && p->check && p->sync &&
            p->nx > 0 && p->nx <= FAST_MAX_NX && p->info_size > 0 && p->info_size <= FAST_MAX_INFO &&
            p->n_box >= 0 && p->n_box <= FAST_MAX_BOX && p->n_stops >= 0 && p->n_stops <= FAST_MAX_STOPS &&
            p->input_first >= 0 && p->n_inputs >= 0 && p->input_first + p->n_inputs <= p->n_values &&
@@ -125,7 +123,11 @@ int fast_do_step(FastPath *f, fmi2Real t, fmi2Real h)
     FastPathSpec *p = &f->spec;
     double *x = p->x;
     int r, k;
-    if (!f->on || !(h > 0.0 && isfinite(h)) || !(fabs(t - p->time) <= 1e-9 * fmax(1.0, fabs(p->time))))
+    if (!f->on)
+        return 0;
+    /* crane_check_step: the slave's checks (time, step size) and the inputs in range */
+    if (p->check(t, p->time, h, p->n_inputs, p->values + p->input_first, p->lower + p->input_first,
+                 p->upper + p->input_first, NULL) != FAST_CHECK_OK)
         return 0;
     for (k = 0; k < p->n_box; k++) {      /* outside: Python rebuilds the damping matrix */
         const double xi = x[p->box_index[k]];
@@ -136,14 +138,14 @@ int fast_do_step(FastPath *f, fmi2Real t, fmi2Real h)
     memcpy(f->snap_x, x, (size_t)p->nx * sizeof *x);
     memcpy(f->snap_info, p->info, (size_t)p->info_size);
     r = p->advance(p->model, x, p->u, h, p->sub_step, p->tipped, p->out, p->info);
-    if (r < 0 || (r & ADVANCE_OUTPUTS_NAN))
+    if (r < 0 || (r & FAST_ADVANCE_OUTPUTS_NAN))
         goto to_python;
     for (k = 0; k < p->n_stops; k++) {    /* past or at a stop: Python holds it there */
         const double xi = x[p->stop_index[k]], lo = p->stop_lo[k], hi = p->stop_hi[k];
         if (!(lo <= xi && xi <= hi) || fabs(xi - lo) < 1e-9 || fabs(xi - hi) < 1e-9)
             goto to_python;
     }
-    p->tipped = (r & ADVANCE_TIPPED) != 0;
+    p->tipped = (r & FAST_ADVANCE_TIPPED) != 0;
     p->sim_time += h;
     memcpy(p->values + p->output_first, p->out, (size_t)p->n_outputs * sizeof *p->out);
     p->time = t + h;
