@@ -45,7 +45,7 @@ from .loggers import LazyLogger
 
 log = LazyLogger(__name__)     # logging: imported at the first message
 
-__all__ = ["SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64", "c_compiler",
+__all__ = ["SOURCES", "STANDALONE_SOURCES", "HEADERS", "CFLAGS", "build_native", "build_native_win64", "c_compiler",
            "mingw_compiler", "library_path",
            "library_name", "source_hash", "load_library", "kernel_layout", "parse_kernel_layout"]
 
@@ -55,6 +55,12 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 SOURCES = (PACKAGE_DIR / "generated" / "crane_eom.c",
            *(PACKAGE_DIR / "native_src" / name for name in ("crane_step.c", "crane_mass.c",
                                                             "crane_outputs.c", "crane_checks.c")))
+#: the crane without Python (the standalone TruckCrane FMU): the library's sources plus
+#: the C start (parameters, model, statics, modal damping, sub-step) and the simulator
+STANDALONE_SOURCES = SOURCES + tuple(
+    PACKAGE_DIR / "native_src" / name
+    for name in ("crane_format.c", "crane_params.c", "crane_build.c", "crane_linalg.c", "crane_powell.c",
+                 "crane_statics.c", "crane_damping.c", "crane_substep.c", "crane_sim.c"))
 #: every header the sources include (their text is part of the source hash); the two
 #: generated ones come from truck_crane/layout.py and signals.py
 HEADERS = tuple(PACKAGE_DIR / "native_src" / name

@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "crane_format.h"
+#include "crane_output_index.h"
 
 /* simulator.DAMPING_CONFIG / DAMPING_REBUILD: rebuild the modal damping where slew, luff,
  * hook distance or boom length moved this far from its reference configuration */
@@ -29,7 +30,6 @@ static const char *const INPUT_NAMES[CRANE_NU] = {
     "hoist.speed_cmd", "hoist.force", "telescope.speed_cmd", "telescope.force",
     "travel.speed_cmd_x", "travel.speed_cmd_y", "travel.force_x", "travel.force_y", "wind.speed"};
 enum { IN_HOIST_FORCE = 6, IN_TELE_CMD = 7 };
-enum { OUT_AT_STOP = 68 };                 /* drive.at_end_stop */
 
 const char *crane_sim_input_name(int i)
 {
@@ -271,7 +271,7 @@ int crane_sim_step(crane_sim *sim, double h, char *msg, size_t n)
     if (sim->n_stops && hold_end_stops(sim))
         sim->out_valid = 0;
     else if (sim->at_stop)
-        sim->out[OUT_AT_STOP] = 1.0;
+        sim->out[CRANE_OUT_drive_at_end_stop] = 1.0;
     return 0;
 }
 
@@ -282,7 +282,7 @@ const double *crane_sim_outputs(crane_sim *sim, int *finite)
     if (!sim->out_valid) {
         sim->out_finite = crane_outputs(&sim->s->m, sim->x, sim->u, sim->tipped, sim->out) == 1;
         if (sim->at_stop)
-            sim->out[OUT_AT_STOP] = 1.0;
+            sim->out[CRANE_OUT_drive_at_end_stop] = 1.0;
         sim->out_valid = 1;
     }
     if (finite != NULL)
