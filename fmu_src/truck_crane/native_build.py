@@ -256,7 +256,8 @@ def parse_kernel_layout(src: str) -> tuple[list[str], dict[str, list[tuple[str, 
     index + 1.
     """
     layout = {}
-    p_names = None
+    m = re.search(r"^/\* p = \[(.*)\] \(P_NAMES\) \*/$", src, re.M)
+    p_names = [n.strip() for n in m.group(1).split(",")] if m else None
     bodies = re.split(_SIG, src, flags=re.M)[1:]
     for name, args, body in zip(bodies[0::3], bodies[1::3], bodies[2::3]):
         body = body.split("\n}\n", 1)[0]
@@ -270,7 +271,7 @@ def parse_kernel_layout(src: str) -> tuple[list[str], dict[str, list[tuple[str, 
                 idx = [int(k) for k in re.findall(rf"^\s+{o}\[(\d+)\] = ", body, re.M)]
                 sizes.append((o, max(idx) + 1))
         layout[name] = sizes
-        if p_names is None or name == "generators":
+        if m is None and (p_names is None or name == "generators"):   # sources before P_NAMES was written
             found = re.findall(r"const double (\w+) = p\[(\d+)\];", body)
             if found:
                 p_names = [n for n, i in sorted(found, key=lambda t: int(t[1]))]
