@@ -12,6 +12,9 @@
  *     set_drives()            CraneModel.drives and drives_slack
  *     crane_model_new()       CraneModel.__init__ and NativeStepper.__init__'s struct
  */
+#ifdef _WIN32
+#define __USE_MINGW_ANSI_STDIO 1   /* printf as C99 says (msvcrt: 3-digit exponents) */
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -12,6 +12,9 @@
  * to [0, 1] per group, and C = M Phi diag(2 zeta omega) Phi^T M over the free
  * coordinates. The sign of an eigenvector does not matter (C is quadratic in it).
  */
+#ifdef _WIN32
+#define __USE_MINGW_ANSI_STDIO 1   /* printf as C99 says (msvcrt: 3-digit exponents) */
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <string.h>

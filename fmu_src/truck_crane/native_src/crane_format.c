@@ -1,6 +1,9 @@
 /* repr(float) in C: Python's float_repr_style 'short' (David Gay's shortest digits,
  * here found by trying 1..17 significant digits), laid out as Python's repr: fixed
  * notation for decimal exponents -4..15, with ".0" on integers; else d.ddde+XX. */
+#ifdef _WIN32
+#define __USE_MINGW_ANSI_STDIO 1   /* printf as C99 says (msvcrt: 3-digit exponents) */
+#endif
 #include "crane_format.h"
 
 #include <math.h>

@@ -9,6 +9,9 @@
  *   crane_sim_outputs()         outputs / outputs_finite (native path)
  *   crane_sim_get/set_state()   state_vector / set_state_vector + set_state
  */
+#ifdef _WIN32
+#define __USE_MINGW_ANSI_STDIO 1   /* printf as C99 says (msvcrt: 3-digit exponents) */
+#endif
 #include "crane_sim.h"
 
 #include <math.h>

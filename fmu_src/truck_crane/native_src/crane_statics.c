@@ -15,6 +15,9 @@
  * The residual is the same C evaluation (crane_evaluate) as the Python statics'
  * native one; tests/test_native_start.py compares the results.
  */
+#ifdef _WIN32
+#define __USE_MINGW_ANSI_STDIO 1   /* printf as C99 says (msvcrt: 3-digit exponents) */
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <string.h>

@@ -15,6 +15,9 @@
  * complex number (so the sign and phase of the vectors do not matter) and for both
  * members of a complex pair.
  */
+#ifdef _WIN32
+#define __USE_MINGW_ANSI_STDIO 1   /* printf as C99 says (msvcrt: 3-digit exponents) */
+#endif
 #include <float.h>
 #include <math.h>
 #include <stdio.h>
