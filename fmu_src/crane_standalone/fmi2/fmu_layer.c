@@ -64,7 +64,7 @@ typedef struct {
     int have_model_parameters;
     unsigned char *warned;          /* inputs warned about saturation */
     void *block;                    /* the model's own */
-    int block_created;
+    int block_created, block_used;  /* create succeeded; initialize was called on it */
     StateNode *states;              /* handed out, not yet freed */
     TextBuf why;                    /* a failing hook's reason (fmu_why) */
 } Instance;
@@ -248,9 +248,18 @@ static int block_renew(Instance *s, FmuContext *ctx)
 {
     block_release(s, s->block, s->block_created);
     s->have_model_parameters = 0;
+    s->block_used = 0;
     s->block = block_new(s, ctx);
     s->block_created = s->block != NULL;
     return s->block != NULL;
+}
+
+/* A created block that no initialize has seen (the one of fmi2Instantiate, unless used). */
+static int block_fresh(Instance *s, FmuContext *ctx)
+{
+    if (s->block && s->block_created && !s->block_used)
+        return 1;
+    return block_renew(s, ctx);
 }
 
 /* ---- parameters ------------------------------------------------------------------ */
@@ -461,7 +470,10 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     }
     text_free(&problems);
     FmuContext ctx = context(s, s->values, s->time);
-    if (!block_renew(s, &ctx) || s->model->initialize(s->block, &ctx) != FMU_OK)
+    if (!block_fresh(s, &ctx))
+        return report_errorf(s, "initialization failed: %s", why_of(s));
+    s->block_used = 1;
+    if (s->model->initialize(s->block, &ctx) != FMU_OK)
         return report_errorf(s, "initialization failed: %s", why_of(s));
     copy_parameters(s, s->values, s->model_parameters);
     s->have_model_parameters = 1;
@@ -490,9 +502,10 @@ fmi2Status fmi2Reset(fmi2Component c)
     start_values(s);
     memset(s->warned, 0, s->model->n_variables);
     int ok;
-    if (s->model->reset && s->block) {
+    if (s->model->reset && s->block && s->block_created) {
         ok = s->model->reset(s->block, &ctx) == FMU_OK;
         s->have_model_parameters = 0;
+        s->block_used = 0;
     } else {
         ok = block_renew(s, &ctx);
     }
@@ -970,7 +983,7 @@ static int restore(Instance *s, const ParsedState *p, TextBuf *why)
         if (rebuild) {
             block_release(s, s->block, s->block_created);
             s->block = block;
-            s->block_created = 1;
+            s->block_created = s->block_used = 1;
             copy_parameters(s, values, s->model_parameters);
             s->have_model_parameters = 1;
         }

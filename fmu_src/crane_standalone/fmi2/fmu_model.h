@@ -84,8 +84,10 @@ typedef struct FmuModel {
     size_t instance_size;
 
     /* create (optional): a zeroed block becomes a model that is not yet initialized
-     * (allocate workspace here). Called at fmi2Instantiate, fmi2Reset, before every
-     * `initialize`. FMU_ERROR fails fmi2Instantiate (message "fmi2Instantiate: " + why). */
+     * (allocate workspace here). Called at fmi2Instantiate and fmi2Reset, and before
+     * `initialize` on a block that an earlier `initialize` saw: `initialize` always
+     * gets a block fresh from `create`. FMU_ERROR fails fmi2Instantiate (message
+     * "fmi2Instantiate: " + why) or the call that needed the block. */
     FmuResult (*create)(void *model, FmuContext *ctx);
 
     /* free (optional): release what create/initialize allocated; the layer frees the
@@ -115,7 +117,9 @@ typedef struct FmuModel {
     /* do_step: advance from t to t + h (the layer checked that t is where the last
      * step ended and h > 0 finite), reading inputs and writing outputs in ctx->values.
      * FMU_DISCARD: the step is refused (fmi2Discard, fmi2Terminated true), logged
-     * "step at t=T (h=H) failed: " + why; FMU_ERROR the same with fmi2Error. */
+     * "step at t=T (h=H) failed: " + why; FMU_ERROR the same with fmi2Error. A refused
+     * step leaves model and outputs as they were (the Python model raises before it
+     * assigns). */
     FmuResult (*do_step)(void *model, FmuContext *ctx, double t, double h);
 
     /* outputs finite (optional): nonzero if what the step wrote is finite; NULL: the
@@ -125,7 +129,8 @@ typedef struct FmuModel {
     /* model state: the numbers kept outside ctx->values (initialized models only).
      * size: how many; get: write them; set: restore them on a model initialized from
      * the state's parameters, checking what it gets (FMU_ERROR with why, e.g.
-     * "ValueError: model state has 2 numbers, expected 3" -> "FMU state refused: " + why). */
+     * "ValueError: model state has 2 numbers, expected 3" -> "FMU state refused: " + why)
+     * and changing nothing when it refuses. */
     size_t (*state_size)(const void *model);
     void (*get_state)(const void *model, double *state);
     FmuResult (*set_state)(void *model, FmuContext *ctx, const double *state, size_t n);
@@ -133,7 +138,8 @@ typedef struct FmuModel {
     /* terminate (optional): fmi2Terminate accepted (log a summary here). */
     void (*terminate)(void *model, FmuContext *ctx);
 
-    /* reset (optional): fmi2Reset; NULL: the layer frees the block and creates it anew. */
+    /* reset (optional): fmi2Reset: make the block what `create` makes (cheaper than
+     * free + create); NULL: the layer frees the block and creates it anew. */
     FmuResult (*reset)(void *model, FmuContext *ctx);
 } FmuModel;
 
