@@ -53,6 +53,12 @@ class StandaloneSpec(NamedTuple):
         return getattr(importlib.import_module(module), attribute)
 
 
+def _native_build():
+    """truck_crane.native_build: the crane's C sources (kernel, C start, simulator)."""
+    from truck_crane import native_build
+    return native_build
+
+
 #: The generic layer's C sources, in every standalone FMU.
 LAYER_DIR = C_SOURCES / "fmi2"
 
@@ -67,9 +73,12 @@ STANDALONE_FMUS = {
         (C_SOURCES / "crane_controller" / "crane_controller.c",), (),
         "Operator command profiles, luff-angle PI, slew-speed control and load-moment limiter.",
         (0.0, 20.0, 1e-2)),
-    # TruckCrane: one entry here, e.g.
-    # "TruckCrane": StandaloneSpec("TruckCrane", "crane_fmi.tables.truck_crane:TABLE", (...c files...),
-    #     (TRUCK_CRANE_NATIVE_SRC,), "18-coordinate truck-crane dynamics ...", DEFAULT_EXPERIMENT),
+    "TruckCrane": StandaloneSpec(
+        "TruckCrane", "crane_fmi.tables.truck_crane:TABLE",
+        (C_SOURCES / "truck_crane" / "truck_crane.c", *_native_build().STANDALONE_SOURCES),
+        (_native_build().PACKAGE_DIR / "native_src",),
+        "18-coordinate truck-crane dynamics (Mijailovic), AD-16 parameters, drives, rope, supports.",
+        (0.0, 20.0, 0.01)),
 }
 
 
