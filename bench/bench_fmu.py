@@ -16,6 +16,9 @@ input table of all 14 inputs, fmpy's default recording of every output, for 10 m
 * TruckCrane, native kernel (as shipped: on Linux the C shim runs the steps, its fast
   path), and the same without the fast path (``TRUCK_CRANE_FAST_PATH=0``: every call
   through pythonfmu and the Python slave),
+* TruckCrane standalone: the C-only flavour (dist/standalone/TruckCrane.fmu, no Python
+  inside), beside the pythonfmu one; its time beyond CFloor is compared with the
+  physics' own stepping time (crane_advance alone, times the steps),
 * TruckCrane, pure-Python kernels (``TRUCK_CRANE_BACKEND=python``),
 * NullCrane: the floor that fmpy, pythonfmu and the adapter cost without physics,
 * CFloor: an FMU in C with the same model description and nothing behind its calls
@@ -118,6 +121,41 @@ def build(dest: Path) -> tuple[Path, Path]:
         if res.returncode != 0:
             raise SystemExit(f"building an FMU failed:\n{res.stderr[-2000:]}")
     return dest / "TruckCrane.fmu", dest / "NullCrane.fmu"
+
+
+def build_standalone(dest: Path) -> Path:
+    """The standalone TruckCrane.fmu (C only, no Python inside) in dest/standalone."""
+    code = (f"import sys; sys.path.insert(0, {str(ROOT / 'fmu_src')!r});"
+            "from crane_standalone.builder import build_all;"
+            f"build_all({str(dest / 'standalone')!r}, ['TruckCrane'])")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if res.returncode != 0:
+        raise SystemExit(f"building the standalone FMU failed:\n{res.stderr[-2000:]}")
+    return dest / "standalone" / "TruckCrane.fmu"
+
+
+def physics_stepping(duration: float, h: float) -> float:
+    """Seconds that crane_advance alone takes for the scenario's steps (the native
+    stepper of the Python simulator, called directly: the physics' share of a run)."""
+    import time
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    from truck_crane import scenarios
+    from truck_crane.signals import INPUT_INDEX
+    from truck_crane.simulator import CraneSimulator
+    sc = scenarios.table1_case(1, duration=duration)
+    sim = CraneSimulator(sc.parameters)
+    sim.initialize(0.0)
+    st = sim._bind_native()
+    n = int(round(duration / h))
+    profiles = [(INPUT_INDEX[k], p) for k, p in sc.commands.items()]
+    total = 0.0
+    for k in range(n):
+        for i, prof in profiles:
+            st.u[i] = prof(k * h)
+        t0 = time.perf_counter()
+        st.advance(h, sim.sub_step, False)
+        total += time.perf_counter() - t0
+    return total
 
 
 _PEER_BUILD = r"""
@@ -261,7 +299,9 @@ def main(argv=None) -> None:
               "input table, all outputs recorded")
         print(f"# peer: {peer_note}")
         print(f"# host floor: {c_floor_note}")
+        standalone = build_standalone(Path(tmp))
         runs = [("TruckCrane native", crane, {}, "run"),
+                ("TruckCrane standalone", standalone, {}, "run"),
                 ("TruckCrane no fast path", crane, {"TRUCK_CRANE_FAST_PATH": "0"}, "run"),
                 ("NullCrane (no physics)", null, {}, "run")]
         if c_floor is not None:
@@ -304,6 +344,18 @@ def main(argv=None) -> None:
             if ours and peer_rtf:
                 line += f"; whole-call RTF {ours:.1f} = {ours / peer_rtf:.1f}x the DNV peer's {peer_rtf:.1f}"
             print(line)
+        for h in (0.01, 0.001):
+            sa, py = rtf.get(("TruckCrane standalone", h)), rtf.get(("TruckCrane native", h))
+            sa_wall = args.duration / sa if sa else None
+            floor = rtf.get(("CFloor (fmpy alone)", h))
+            if sa and py:
+                line = f"# h = {h:g} s: standalone whole-call RTF {sa:.1f} = {sa / py:.2f}x the pythonfmu FMU's {py:.1f}"
+                if floor:
+                    beyond = sa_wall - args.duration / floor
+                    physics = physics_stepping(args.duration, h)
+                    line += (f"; beyond CFloor {beyond * 1e3:.1f} ms, crane_advance x steps {physics * 1e3:.1f} ms"
+                             f" (+10 ms: {'within' if beyond <= physics + 0.010 else 'OVER'})")
+                print(line)
         print("start-up in a fresh process that imported only fmpy (and so numpy) [s], best of "
               f"{max(args.repeat, 1)}:")
         print(f"  {'FMU':24s} {'extract':>8s} {'instantiate':>12s} {'initialize':>11s} {'inst.+init.':>12s} {'total':>7s}")
