@@ -28,7 +28,7 @@ import zipfile
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
 
-from .config_header import render as render_config
+from .config_header import LAYER_HEADER, layer_header, render as render_config
 from .model_description import model_description
 from .specs import LAYER_DIR, STANDALONE_FMUS, StandaloneSpec
 
@@ -68,12 +68,14 @@ def config_header_name(spec: StandaloneSpec) -> str:
 
 
 def source_files(spec: StandaloneSpec) -> Dict[str, bytes]:
-    """{file name in sources/: bytes} without the generated header; names must not clash."""
+    """{file name in sources/: bytes}: the layer (with its generated header), the model's
+    files, the headers of its include folders; not the model's generated header. Names
+    must not clash."""
     paths: List[Path] = sorted(LAYER_DIR.glob("*.c")) + sorted(LAYER_DIR.glob("*.h"))
     paths += [Path(p) for p in spec.sources]
     for folder in spec.include_dirs:
         paths += sorted(Path(folder).glob("*.h"))
-    files: Dict[str, bytes] = {}
+    files: Dict[str, bytes] = {LAYER_HEADER: layer_header().encode()}   # in the GUID too
     for path in paths:
         if path.name in files and files[path.name] != path.read_bytes():
             raise StandaloneBuildError(f"{spec.name}: two different sources named {path.name}")
@@ -152,8 +154,7 @@ def build_standalone(spec: StandaloneSpec, dest, *, warn: Callable[[str], None] 
     table = spec.variable_table()
     files = source_files(spec)
     guid = guid_for(spec, table, files)
-    header = config_header_name(spec)
-    files[header] = render_config(table, spec.model_identifier, guid).encode()
+    files[config_header_name(spec)] = render_config(table, spec.model_identifier, guid).encode()
     c_files = sorted(n for n in files if n.endswith(".c"))
     entries: Dict[str, bytes] = {f"sources/{n}": files[n] for n in sorted(files)}
     entries["modelDescription.xml"] = model_description(

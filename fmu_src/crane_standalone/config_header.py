@@ -7,9 +7,10 @@ differ between the flavours. The header defines
 * ``VR_<NAME>`` for every variable (``cylinder.bore_diameter`` -> ``VR_CYLINDER_BORE_DIAMETER``),
 * ``FMU_MODEL_IDENTIFIER``, ``FMU_GUID``, ``FMU_STATE_IDENTITY`` (16 bytes of
   SHA-256(GUID), carried by serialized states), ``FMU_N_VARIABLES``,
-  ``FMU_STEP_TIME_TOLERANCE`` (the Python slave's),
 * ``FMU_VARIABLE_TABLE``: the initializer of the ``FmuVariable`` array (fmu_model.h),
   with the bounds also as Python's ``str()`` writes them, for the same messages.
+
+The layer's own constants go to ``fmu_layer_config.h`` (:func:`layer_header`).
 
 ``python -m crane_standalone.config_header LuffHydraulics`` prints it (with a
 placeholder GUID) for reading while writing a model.
@@ -64,11 +65,19 @@ def _bound(value, lower: bool) -> str:
     return c_double(value)
 
 
-def step_time_tolerance() -> float:
-    """The Python slave's: a step starts where the last one ended, within this times
-    max(1, |t_last|)."""
-    from crane_fmi import slave_base
-    return float(getattr(slave_base, "STEP_TIME_TOLERANCE", 1e-9))
+#: the layer's own header (the same for every FMU), included by fmi2/fmu_layer.c only
+LAYER_HEADER = "fmu_layer_config.h"
+
+
+def layer_header() -> str:
+    """``fmu_layer_config.h``: the Python slave's constants the layer shares with it,
+    ``FMU_STEP_TIME_TOLERANCE`` (a step starts where the last one ended, within this
+    times max(1, |t_last|): crane_fmi.slave_base.STEP_TIME_TOLERANCE)."""
+    from crane_fmi.slave_base import STEP_TIME_TOLERANCE
+    return "\n".join([
+        "/* fmu_layer_config.h: written by crane_standalone.config_header from crane_fmi.slave_base; do not edit. */",
+        "#ifndef CRANE_FMU_LAYER_CONFIG_H", "#define CRANE_FMU_LAYER_CONFIG_H", "",
+        f"#define FMU_STEP_TIME_TOLERANCE {c_double(STEP_TIME_TOLERANCE)}", "", "#endif", ""])
 
 
 def render(table, identifier: str, guid: str) -> str:
@@ -88,8 +97,7 @@ def render(table, identifier: str, guid: str) -> str:
         f"#define FMU_MODEL_IDENTIFIER {c_string(identifier)}",
         f"#define FMU_GUID {c_string(guid)}",
         f"#define FMU_STATE_IDENTITY {{{identity}}}",
-        f"#define FMU_N_VARIABLES {len(table)}",
-        f"#define FMU_STEP_TIME_TOLERANCE {c_double(step_time_tolerance())}", "", "/* value references */"]
+        f"#define FMU_N_VARIABLES {len(table)}", "", "/* value references */"]
     lines += [f"#define {macro} {vr}u /* {name} */" for macro, (name, vr) in macros.items()]
     lines += ["", "/* name, type, causality, variability, start, min, max, str(min), str(max) */",
               "#define FMU_VARIABLE_TABLE \\"]

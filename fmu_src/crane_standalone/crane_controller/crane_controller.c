@@ -268,7 +268,6 @@ const FmuModel fmu_model = {
     .state_identity = FMU_STATE_IDENTITY,
     .n_variables = FMU_N_VARIABLES,
     .variables = variables,
-    .step_time_tolerance = FMU_STEP_TIME_TOLERANCE,
     .instance_size = sizeof(CraneController),
     .initialize = initialize,
     .do_step = do_step,

@@ -13,7 +13,9 @@
  *  - a step the model cannot do answers fmi2Discard with fmi2Terminated true;
  *  - fmi2Fatal is never answered.
  * The model is reached only through its FmuModel hooks (fmu_model.h). No mutable
- * globals: everything lives in the instance.
+ * globals: everything lives in the instance. fmu_layer_config.h is written by the
+ * builder (crane_standalone.config_header.layer_header) from the Python slave's
+ * constants.
  */
 #ifdef _WIN32
 #define __USE_MINGW_ANSI_STDIO 1
@@ -26,6 +28,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "fmu_layer_config.h"
 #include "fmu_model.h"
 #include "fmu_state.h"
 #include "fmu_text.h"
@@ -750,7 +753,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return report_error(s, "do_step called before exit_initialization_mode");
     if (!(h > 0.0 && isfinite(h)))
         return report_errorf(s, "communication step size %s is not a positive finite number", fmu_repr(h, rh));
-    if (!(fabs(t - s->time) <= s->model->step_time_tolerance * (fabs(s->time) > 1.0 ? fabs(s->time) : 1.0)))
+    if (!(fabs(t - s->time) <= FMU_STEP_TIME_TOLERANCE * (fabs(s->time) > 1.0 ? fabs(s->time) : 1.0)))
         return report_errorf(s, "do_step at t=%s refused: the last step ended at t=%s (steps must follow each "
                              "other; restore a state to go back)", fmu_repr(t, rt), fmu_repr(s->time, rl));
     FmuContext ctx = context(s, s->values, s->time);

@@ -8,8 +8,7 @@
  *
  *     static const FmuVariable variables[FMU_N_VARIABLES] = {FMU_VARIABLE_TABLE};
  *     const FmuModel fmu_model = {FMU_MODEL_IDENTIFIER, FMU_GUID, FMU_STATE_IDENTITY,
- *                                 FMU_N_VARIABLES, variables, FMU_STEP_TIME_TOLERANCE,
- *                                 sizeof(MyModel), ...hooks};
+ *                                 FMU_N_VARIABLES, variables, sizeof(MyModel), ...hooks};
  *
  * What the layer does, so that a model does not (the pythonfmu flavour's
  * crane_fmi/slave_base.py, with the standard's statuses): every argument check, the
@@ -76,7 +75,6 @@ typedef struct FmuModel {
     unsigned char state_identity[16]; /* first 16 bytes of SHA-256(guid): serialized states carry it */
     size_t n_variables;
     const FmuVariable *variables;
-    double step_time_tolerance;     /* a step starts where the last ended: |t - t_last| <= this * max(1, |t_last|) */
 
     /* instance size: bytes of the model's own block. The layer allocates it zeroed and
      * never moves it; it may hold two blocks at once (fmi2SetFMUstate builds the

@@ -321,7 +321,6 @@ const FmuModel fmu_model = {
     .state_identity = FMU_STATE_IDENTITY,
     .n_variables = FMU_N_VARIABLES,
     .variables = variables,
-    .step_time_tolerance = FMU_STEP_TIME_TOLERANCE,
     .instance_size = sizeof(LuffHydraulics),
     .initialize = initialize,
     .do_step = do_step,
