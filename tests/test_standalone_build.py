@@ -237,9 +237,11 @@ def test_truck_crane_build_writes_the_standalone_fmu_beside_the_pythonfmu_one(tm
     assert [p.name for p in (tmp_path / "standalone").iterdir()] == ["CraneController.fmu"]
 
 
-def test_the_ssp_packages_wait_for_a_standalone_truck_crane():
+def test_an_ssp_package_is_built_standalone_once_every_fmu_it_carries_has_a_spec():
     from crane_cosim import build, ssp_packages
     from crane_standalone.specs import systems_available
     carried = {s: ssp_packages.system_fmus(s) for s in build.SYSTEMS}
-    assert all("TruckCrane" in names for names in carried.values())
+    assert all("TruckCrane" in names and "CraneController" in names for names in carried.values())
     assert systems_available(carried) == ([] if "TruckCrane" not in STANDALONE_FMUS else list(carried))
+    assert systems_available({"helpers only": ["LuffHydraulics", "CraneController"], "other": ["NoSuch"]}) == [
+        "helpers only"]
