@@ -8,7 +8,7 @@
  *     upper_moment_matrix()   model.upper_moment_matrix (upper_bodies inlined)
  *     chassis_mass_matrix()   CraneModel.M_chassis (J^T diag(m) J of the chassis kernel)
  *     total_mass()            parameters.total_mass (Python 3.11's sum: left to right)
- *     lead_length()           CraneModel.lead_length(start_coordinates())
+ *     start_lead_length()     CraneModel.lead_length(start_coordinates())
  *     set_drives()            CraneModel.drives and drives_slack
  *     crane_model_new()       CraneModel.__init__ and NativeStepper.__init__'s struct
  */
@@ -184,29 +184,32 @@ static double total_mass(const double *v)
     return s;
 }
 
-/* CraneModel.lead_length(start_coordinates()): tip -> winch drum with the drives at
- * their start parameters and no deformation (the arithmetic of crane_step.c's
- * model_lead) */
-static int lead_length(const crane_model *m, const double *v, double *d)
+/* CraneModel.lead_length: tip -> winch drum at q (the arithmetic of crane_step.c's
+ * model_lead); crane_statics.c uses it too */
+double crane_lead_length(const crane_model *m, const double *q)
 {
-    double q[NQ], qd[NQ], r[3 * NG], gam[3 * NG], dv[3], *J;
-    const double *r0 = r + 3 * m->g_origin, *rt = r + 3 * m->g_tip, *dr = m->drum;
+    double qd[NQ], r[3 * NG], J[3 * NG * NQ], gam[3 * NG], dv[3];
+    const double *dr = m->drum;
     int i;
-    J = malloc(sizeof(double) * 3 * NG * NQ);
-    if (J == NULL)
-        return 1;
-    memset(q, 0, sizeof q);
     memset(qd, 0, sizeof qd);
+    crane_generators(q, qd, m->p, r, J, gam);
+    for (i = 0; i < 3; i++)
+        dv[i] = r[3 * m->g_origin + i] + (r[3 * 1 + i] * dr[0] + r[3 * 2 + i] * dr[1] + r[3 * 3 + i] * dr[2]) -
+                r[3 * m->g_tip + i];
+    return sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
+}
+
+/* CraneModel.lead_length(start_coordinates()): the drives at their start parameters
+ * and no deformation */
+static double start_lead_length(const crane_model *m, const double *v)
+{
+    double q[NQ];
+    memset(q, 0, sizeof q);
     q[11] = V(slew_angle_start);
     q[12] = V(luff_angle_start);
     q[15] = V(boom_length_start);
     q[13] = V(hoist_rope_length_start);
-    crane_generators(q, qd, m->p, r, J, gam);
-    free(J);
-    for (i = 0; i < 3; i++)
-        dv[i] = r0[i] + (r[3 * 1 + i] * dr[0] + r[3 * 2 + i] * dr[1] + r[3 * 3 + i] * dr[2]) - rt[i];
-    *d = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
-    return 0;
+    return crane_lead_length(m, q);
 }
 
 /* CraneModel.drives (kin, free_ of the struct) and drives_slack (the store's) */
@@ -288,8 +291,7 @@ static int build(crane_model_store *s)
     m->g_load = CRANE_G_LOAD;
     m->g_boom_mid = CRANE_G_BOOM_MID;
     m->lead_ref = 0.0;
-    if (lead_length(m, v, &m->lead_ref))
-        return 1;
+    m->lead_ref = start_lead_length(m, v);
     set_drives(s, v);
     m->tau = V(drive_time_constant);
     /* CraneModel.limits and .accel (the other coordinates stay 0) */

@@ -54,6 +54,8 @@ int crane_params_check(const double *par, char *msg, size_t n);
 crane_model_store *crane_model_new(const double *par, char *msg, size_t n);
 void crane_model_free(crane_model_store *s);
 void crane_model_rebind(crane_model_store *s);      /* the struct's pointers into s */
+/* CraneModel.lead_length: the lead line's length tip -> winch drum at q */
+double crane_lead_length(const crane_model *m, const double *q);
 int crane_model_store_size(void);                  /* sizeof(crane_model_store), for ctypes twins */
 
 /* ---- crane_statics.c / crane_damping.c / crane_substep.c -------------------------- */

@@ -1,7 +1,6 @@
 /* The static equilibrium at the start, in C: truck_crane/statics.py.
  *
  *     crane_statics.c           statics.py
- *     lead_length()             CraneModel.lead_length
  *     static_rope_length()      static_rope_length
  *     place_load(), set_rope()  initial_state's place_load, set_rope
  *     residual(), jacobian()    initial_state's residual, jacobian
@@ -70,20 +69,6 @@ static void evaluate(statics *st, const double *x)
     crane_evaluate(&st->s->m, x, st->u, xdot, &st->d);
 }
 
-/* CraneModel.lead_length: tip -> winch drum at q */
-static double lead_length(const crane_model *m, const double *q)
-{
-    double qd[NQ], r[3 * NG], J[3 * NG * NQ], gam[3 * NG], dv[3];
-    const double *dr = m->drum;
-    int i;
-    memset(qd, 0, sizeof qd);
-    crane_generators(q, qd, m->p, r, J, gam);
-    for (i = 0; i < 3; i++)
-        dv[i] = r[3 * m->g_origin + i] + (r[3 * 1 + i] * dr[0] + r[3 * 2 + i] * dr[1] + r[3 * 3 + i] * dr[2]) -
-                r[3 * m->g_tip + i];
-    return sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
-}
-
 /* static_rope_length: unstretched length giving rope force `force` at length q13 */
 static double static_rope_length(const crane_model_store *s, double q13, double force)
 {
@@ -108,7 +93,7 @@ static void set_rope(statics *st, double *xv)
     place_load(st, xv);
     if (s->m.hoist_mode == CRANE_ELASTIC) {
         /* rope length the falls see: q13 plus the lead-line change per fall */
-        const double span = xv[13] + (lead_length(&s->m, xv) - s->m.lead_ref) / s->m.falls;
+        const double span = xv[13] + (crane_lead_length(&s->m, xv) - s->m.lead_ref) / s->m.falls;
         if (st->lift_case == 3)
             xv[CRANE_I_LU] = span + V(hoist_initial_slack);
         else
