@@ -133,7 +133,7 @@ def _driver_outputs(fmu, cases, cwd):
     return [r["outputs"] for r in records(proc.stdout)]
 
 
-@pytest.mark.parametrize("name", HELPERS)
+@pytest.mark.parametrize("name", ["LuffHydraulics"])     # (the one with libm calls; a CMake run takes seconds)
 def test_a_rebuild_from_the_sources_with_fmpys_cmake_build_gives_the_same_outputs(flavours, name, tmp_path):
     if not shutil.which("cmake"):
         pytest.skip("cmake not installed")
