@@ -32,8 +32,9 @@ from .config_header import LAYER_HEADER, layer_header, render as render_config
 from .model_description import model_description
 from .specs import LAYER_DIR, STANDALONE_FMUS, StandaloneSpec
 
-#: Compiler flags of both platforms (the FMU's own code must compile without warnings).
-CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off")
+#: Compiler flags of both platforms (the FMU's own code must compile without warnings;
+#: -O3 as the native library: the generated kernels run ~1.3x faster than at -O2).
+CFLAGS = ("-O3", "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off")
 PLATFORM_FLAGS = {"linux64": ("-fPIC", "-shared", "-fvisibility=hidden", "-Wl,--no-undefined"),
                   "win64": ("-shared", "-static-libgcc")}
 PLATFORM_LIBS = {"linux64": ("-lm",), "win64": ()}
