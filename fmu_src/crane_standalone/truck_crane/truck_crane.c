@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "TruckCrane_config.h"
+#include "crane_input_index.h"
 #include "crane_sim.h"
 #include "fmu_model.h"
 
@@ -142,7 +143,7 @@ static FmuResult initialize(void *model, FmuContext *ctx)
         fmu_log(ctx, FMU_LOG_WARNING, "%s", warning);
     /* force hoist mode: start from the static rope force unless the host set one */
     if (v[m->vr.hoist_force] == 0.0)
-        v[m->vr.hoist_force] = m->sim->u[m->vr.hoist_force - m->vr.in0];
+        v[m->vr.hoist_force] = m->sim->u[CRANE_IN_hoist_force];
     crane_sim_set_inputs(m->sim, v + m->vr.in0);
     write_outputs(m, v);
     fmu_log(ctx, FMU_LOG_OK, "initialized at t=%s s, standalone C model", fmu_g(ctx->time, (char[FMU_NUMBER_TEXT]){0}));

@@ -24,12 +24,13 @@ import textwrap
 from pathlib import Path
 
 from .. import layout
-from ..signals import OUTPUTS, families, identifier
+from ..signals import INPUTS, OUTPUTS, families, identifier
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 NATIVE_SRC = PACKAGE_DIR / "native_src"
 LAYOUT_H = NATIVE_SRC / "crane_layout.h"
 OUTPUT_INDEX_H = NATIVE_SRC / "crane_output_index.h"
+INPUT_INDEX_H = NATIVE_SRC / "crane_input_index.h"
 SLAVE_BASE = PACKAGE_DIR.parent / "crane_fmi" / "slave_base.py"
 FAST_PATH_H = PACKAGE_DIR.parent / "crane_fmi" / "shim_src" / "fast_path.h"
 
@@ -110,6 +111,18 @@ def output_index_header() -> str:
     return "\n".join(out + ["", "#endif", ""])
 
 
+def input_index_header() -> str:
+    """u[CRANE_IN_<name>] and the inputs' names (for messages), from signals.INPUTS."""
+    out = [_BANNER.format(source="signals.py") + "#ifndef CRANE_INPUT_INDEX_H", "#define CRANE_INPUT_INDEX_H", ""]
+    out += _comment("u[CRANE_IN_<name>]: the input's index in signals.INPUTS") + [""]
+    for k, s in enumerate(INPUTS):
+        out.append(_with_comment(f"#define CRANE_IN_{identifier(s.name)} {k}", f"{s.name} [{s.unit}]", 44))
+    out += [""] + _comment("the initializer of a const char *names[CRANE_NU]") + ["#define CRANE_INPUT_NAMES \\"]
+    cont = " \\"
+    out += [f'    "{s.name}",' + (cont if k < len(INPUTS) - 1 else "") for k, s in enumerate(INPUTS)]
+    return "\n".join(out + ["", "#endif", ""])
+
+
 def _c_region(text: str, path: Path, content: str) -> str:
     begin, end = text.find(C_BEGIN), text.find(C_END)
     if begin < 0 or end < begin:
@@ -132,6 +145,7 @@ def generated() -> dict[Path, str]:
         raise ValueError(f"{SLAVE_BASE} has no single 'STEP_TIME_TOLERANCE = ' line")
     return {
         LAYOUT_H: layout_header(),
+        INPUT_INDEX_H: input_index_header(),
         OUTPUT_INDEX_H: output_index_header(),
         SLAVE_BASE: TOLERANCE_LINE.sub(f"STEP_TIME_TOLERANCE = {layout.STEP_TIME_TOLERANCE!r}", slave),
         FAST_PATH_H: _c_region(FAST_PATH_H.read_text(), FAST_PATH_H, fast_path_codes()),

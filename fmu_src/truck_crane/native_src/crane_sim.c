@@ -20,6 +20,7 @@
 #include <string.h>
 
 #include "crane_format.h"
+#include "crane_input_index.h"
 #include "crane_output_index.h"
 
 /* simulator.DAMPING_CONFIG / DAMPING_REBUILD: rebuild the modal damping where slew, luff,
@@ -27,12 +28,7 @@
 static const int DAMPING_CONFIG[4] = {11, 12, 13, 15};
 #define DEG(a) ((a) * 3.14159265358979323846 / 180.0)
 
-/* signals.INPUTS order (tests/test_native_sim.py checks the names against it) */
-static const char *const INPUT_NAMES[CRANE_NU] = {
-    "slew.speed_cmd", "slew.torque", "luff.speed_cmd", "luff.cylinder_force", "luff.torque",
-    "hoist.speed_cmd", "hoist.force", "telescope.speed_cmd", "telescope.force",
-    "travel.speed_cmd_x", "travel.speed_cmd_y", "travel.force_x", "travel.force_y", "wind.speed"};
-enum { IN_HOIST_FORCE = 6, IN_TELE_CMD = 7 };
+static const char *const INPUT_NAMES[CRANE_NU] = {CRANE_INPUT_NAMES};
 
 const char *crane_sim_input_name(int i)
 {
@@ -144,7 +140,7 @@ int crane_sim_initialize(crane_sim *sim, double t0, char *msg, size_t n, char *w
         return 1;
     crane_sub_step_warning(sim->s, sim->sub_step, sim->sub_step_cause, warning, wn);
     if (m->hoist_mode == CRANE_FORCE)
-        sim->u[IN_HOIST_FORCE] = u0[IN_HOIST_FORCE];
+        sim->u[CRANE_IN_hoist_force] = u0[CRANE_IN_hoist_force];
     sim->t = sim->t0 = t0;
     sim->tipped = 0;
     sim->out_valid = 0;
@@ -245,8 +241,8 @@ int crane_sim_step(crane_sim *sim, double h, char *msg, size_t n)
     }
     /* anti-two-block: with the hook block at the boom head, telescoping out is cut off */
     if (sim->at_stop && m->hoist_mode != CRANE_KINEMATIC && fabs(sim->x[13] - m->rope_min) < 1e-9
-        && sim->u[IN_TELE_CMD] > 0.0) {
-        sim->u[IN_TELE_CMD] = 0.0;
+        && sim->u[CRANE_IN_telescope_speed_cmd] > 0.0) {
+        sim->u[CRANE_IN_telescope_speed_cmd] = 0.0;
         sim->out_valid = 0;
     }
     r = crane_advance(m, sim->x, sim->u, h, sim->sub_step, sim->tipped, sim->out, &sim->info);
