@@ -31,6 +31,18 @@ CONSTANTS = (
     ("CRANE_EPS_LIN", "forces", "EPS_LIN"),
     ("CRANE_EPS_SLIDE", "forces", "EPS_SLIDE"),
     ("CRANE_DAMPING_RAMP", "forces", "DAMPING_RAMP"),
+    ("CRANE_RESIDUAL_TOL", "statics", "RESIDUAL_TOL"),
+    ("CRANE_STABILITY_MARGIN", "substep", "STABILITY_MARGIN"),
+    ("CRANE_TINY_SUB_STEP", "substep", "TINY"),
+    ("CRANE_RESOLVE_ROPE", "substep", "RESOLUTION", "hoist.rope_EA"),
+    ("CRANE_RESOLVE_CONTACT", "substep", "RESOLUTION", "contact"),
+    ("CRANE_RESOLVE_HANGING", "substep", "RESOLUTION", "rope_hanging"),
+    ("CRANE_RESOLVE_IMPACT", "substep", "RESOLUTION", "impact"),
+    # the modal damping is rebuilt where slew, luff, hook distance or boom length moved so far
+    ("CRANE_DAMPING_REBUILD_SLEW", "simulator", "DAMPING_REBUILD", 0),
+    ("CRANE_DAMPING_REBUILD_LUFF", "simulator", "DAMPING_REBUILD", 1),
+    ("CRANE_DAMPING_REBUILD_HOOK", "simulator", "DAMPING_REBUILD", 2),
+    ("CRANE_DAMPING_REBUILD_BOOM", "simulator", "DAMPING_REBUILD", 3),
 )
 #: (C macro, attribute of model.py): integer constants (generator indices, sizes)
 INT_CONSTANTS = (
@@ -88,7 +100,8 @@ def generate() -> str:
     if [s for _, s in layout["chassis"]] != [n_ch, 3 * n_ch, 3 * n_ch * model.N_Q]:
         raise ValueError(f"unexpected chassis kernel layout {layout['chassis']}")
     n_pm = layout["point_masses"][0][1]
-    mods = {"model": model, "forces": forces}
+    from .. import simulator, statics, substep
+    mods = {"model": model, "forces": forces, "statics": statics, "substep": substep, "simulator": simulator}
 
     out = [
         "/* The parameter table of data/ad16.toml and the model constants of the C start.",
@@ -112,10 +125,13 @@ def generate() -> str:
         f"#define CRANE_NCHASSIS {n_ch}",
         f"#define CRANE_NPOINT_MASSES {n_pm}",
         "",
-        "/* constants of truck_crane.model and truck_crane.forces */",
+        "/* constants of truck_crane.model, forces, statics, substep and simulator */",
     ]
-    for macro, mod, attr in CONSTANTS:
-        out.append(f"#define {macro} {c_double(getattr(mods[mod], attr))}    /* {mod}.{attr} */")
+    for macro, mod, attr, *key in CONSTANTS:
+        value, where = getattr(mods[mod], attr), f"{mod}.{attr}"
+        if key:
+            value, where = value[key[0]], f"{where}[{key[0]!r}]"
+        out.append(f"#define {macro} {c_double(float(value))}    /* {where} */")
     for macro, attr in INT_CONSTANTS:
         value = getattr(model, attr)
         if not isinstance(value, int):

@@ -193,7 +193,7 @@ enum {
 #define CRANE_NCHASSIS 18
 #define CRANE_NPOINT_MASSES 11
 
-/* constants of truck_crane.model and truck_crane.forces */
+/* constants of truck_crane.model, forces, statics, substep and simulator */
 #define CRANE_GAP_MID 0.25    /* model.GAP_MID */
 #define CRANE_ROPE_MIN 0.5    /* model.ROPE_MIN */
 #define CRANE_ROPE_MAX 80.0    /* model.ROPE_MAX */
@@ -201,6 +201,17 @@ enum {
 #define CRANE_EPS_LIN 0.01    /* forces.EPS_LIN */
 #define CRANE_EPS_SLIDE 0.05    /* forces.EPS_SLIDE */
 #define CRANE_DAMPING_RAMP 0.001    /* forces.DAMPING_RAMP */
+#define CRANE_RESIDUAL_TOL 1e-08    /* statics.RESIDUAL_TOL */
+#define CRANE_STABILITY_MARGIN 0.8    /* substep.STABILITY_MARGIN */
+#define CRANE_TINY_SUB_STEP 0.0005    /* substep.TINY */
+#define CRANE_RESOLVE_ROPE 0.35    /* substep.RESOLUTION['hoist.rope_EA'] */
+#define CRANE_RESOLVE_CONTACT 0.8    /* substep.RESOLUTION['contact'] */
+#define CRANE_RESOLVE_HANGING 0.5    /* substep.RESOLUTION['rope_hanging'] */
+#define CRANE_RESOLVE_IMPACT 0.5    /* substep.RESOLUTION['impact'] */
+#define CRANE_DAMPING_REBUILD_SLEW 0.5235987755982988    /* simulator.DAMPING_REBUILD[0] */
+#define CRANE_DAMPING_REBUILD_LUFF 0.08726646259971647    /* simulator.DAMPING_REBUILD[1] */
+#define CRANE_DAMPING_REBUILD_HOOK 3.0    /* simulator.DAMPING_REBUILD[2] */
+#define CRANE_DAMPING_REBUILD_BOOM 1.0    /* simulator.DAMPING_REBUILD[3] */
 #define CRANE_G_ORIGIN 0    /* model.G_ORIGIN */
 #define CRANE_G_TIP 13    /* model.G_TIP */
 #define CRANE_G_LOAD 14    /* model.G_LOAD */

@@ -26,7 +26,6 @@
 /* simulator.DAMPING_CONFIG / DAMPING_REBUILD: rebuild the modal damping where slew, luff,
  * hook distance or boom length moved this far from its reference configuration */
 static const int DAMPING_CONFIG[4] = {11, 12, 13, 15};
-#define DEG(a) ((a) * 3.14159265358979323846 / 180.0)
 
 static const char *const INPUT_NAMES[CRANE_NU] = {CRANE_INPUT_NAMES};
 
@@ -91,7 +90,8 @@ static int build_damping(crane_sim *sim, const double *x, char *msg, size_t n)
 {
     double x0[CRANE_NX];
     int i;
-    static const double rebuild[4] = {DEG(30.0), DEG(5.0), 3.0, 1.0};
+    static const double rebuild[4] = {CRANE_DAMPING_REBUILD_SLEW, CRANE_DAMPING_REBUILD_LUFF,
+                                      CRANE_DAMPING_REBUILD_HOOK, CRANE_DAMPING_REBUILD_BOOM};
     memcpy(x0, x, sizeof x0);
     for (i = CRANE_NQ; i < 2 * CRANE_NQ; i++)
         x0[i] = 0.0;

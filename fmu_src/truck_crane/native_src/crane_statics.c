@@ -36,7 +36,7 @@ void crane_generators(const double *q, const double *qd, const double *p, double
 #define V(name) (s->par[CRANE_PAR_##name])
 
 /* statics.RESIDUAL_TOL: every force residual below this share of the weight */
-static const double RESIDUAL_TOL = 1e-8;
+#define RESIDUAL_TOL CRANE_RESIDUAL_TOL
 static const int ELASTIC_COORDS[10] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 14};
 
 typedef struct statics {

@@ -33,10 +33,13 @@
 #define N2 (2 * CRANE_NQ)
 #define V(name) (s->par[CRANE_PAR_##name])
 
-/* substep.STABILITY_MARGIN, RESOLUTION, TINY */
-static const double STABILITY_MARGIN = 0.8;
-static const double RESOLVE_ROPE = 0.35, RESOLVE_CONTACT = 0.8, RESOLVE_HANGING = 0.5, RESOLVE_IMPACT = 0.5;
-static const double TINY = 5e-4;
+/* substep.STABILITY_MARGIN, RESOLUTION, TINY (crane_params_table.h, generated) */
+#define STABILITY_MARGIN CRANE_STABILITY_MARGIN
+#define RESOLVE_ROPE CRANE_RESOLVE_ROPE
+#define RESOLVE_CONTACT CRANE_RESOLVE_CONTACT
+#define RESOLVE_HANGING CRANE_RESOLVE_HANGING
+#define RESOLVE_IMPACT CRANE_RESOLVE_IMPACT
+#define TINY CRANE_TINY_SUB_STEP
 
 /* every limit the sub-step takes: the modes at the start and hanging, the drive lag,
  * the hook-load oscillators (at most 2 x 2 NQ + 1 + 6) */
