@@ -10,7 +10,10 @@ from pathlib import Path
 import pytest
 
 from crane_cosim.scenario_files import parse_scenario
+from crane_cosim.summary import summarize
 from crane_cosim.sweep import grid_cases
+from truck_crane import scenarios
+from truck_crane.api import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
@@ -56,11 +59,25 @@ def test_readme_examples_run_as_written(tmp_path):
     assert (out / "chart" / "chart.png").is_file() and (out / "sweep" / "sweep.csv").is_file()
     assert (tmp_path / "luff_hydraulics.csv").is_file()          # ssp run's default output
     assert len(list((tmp_path / "dist").glob("*.fmu"))) == 3 and len(list((tmp_path / "dist").glob("*.ssp"))) == 3
-    # the README's summary shows the lines the demo prints, in that order
-    def labels(text):
-        return [re.match(r"\s+([a-z -]+?)\s{2,}", line).group(1) for line in text.splitlines()
-                if line.startswith("  ")]
-    assert labels(_blocks(_section(README, "### Reading the summary"), "")[0]) == labels(summary)
+    # the README's summary is what the demo prints, numbers included
+    assert _readme_summary() == [line for line in summary.splitlines() if line.startswith("  ")]
+
+
+def _readme_summary() -> list[str]:
+    return _blocks(_section(README, "### Reading the summary"), "")[0].splitlines()
+
+
+def test_the_readme_summary_is_the_demo_lifts_summary():
+    """The numbers quoted in the README are those of the demo's lift (paper Table 1 case 1),
+    here run in-process; the example test above compares them with the demo's own output."""
+    scenario = scenarios.table1_case(1)
+    s = summarize(run_scenario(scenario), scenario.parameters)
+    lines = ["  " + line for line in s.lines()]
+    assert _readme_summary() == lines, "README.md, Reading the summary, should show:\n" + "\n".join(lines)
+    # the prose under it quotes the pressure's excess over the allowable
+    excess = round(100 * (s.peak_pad_pressure / s.allowable_pressure - 1))
+    assert f"The default lift exceeds it by {excess} % under the rear pads" in " ".join(README.split()), excess
+    assert s.peak_pad in ("S2", "S3")               # the rear pads
 
 
 def test_readme_scenario_and_grid_formats_parse():
