@@ -9,6 +9,7 @@ from crane_cosim.results_csv import read_csv
 from truck_crane.model import CraneModel
 
 from test_cli import SHORT
+from tools import need_tool
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +58,15 @@ def test_animate_writes_a_gif_with_one_frame_per_step_of_video(short_csv, tmp_pa
 
 
 def test_animate_writes_an_mp4_beside_the_gif_where_ffmpeg_exists(short_csv, tmp_path):
-    """CI installs ffmpeg (.ci/run); the MP4 has the GIF's frames, as H.264."""
+    """The MP4 has the GIF's frames, as H.264. Without ffmpeg the test skips (CI: fails)."""
     import json
-    import shutil
     import subprocess
 
-    assert shutil.which("ffprobe"), "ffmpeg is not installed (.ci/run installs it)"
+    need_tool("ffmpeg", why="animate writes the MP4 with it")
+    ffprobe = need_tool("ffprobe", why="counts the MP4's frames")
     gif = tmp_path / "lift.gif"
     assert main(["animate", str(short_csv), "--out", str(gif), "--fps", "4"]) == 0
-    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-show_entries",
+    probe = subprocess.run([ffprobe, "-v", "error", "-count_frames", "-show_entries",
                             "stream=codec_name,nb_read_frames", "-of", "json", str(gif.with_suffix(".mp4"))],
                            capture_output=True, text=True, check=True)
     stream = json.loads(probe.stdout)["streams"][0]

@@ -24,11 +24,16 @@ import pytest
 
 from cli_fixtures import crane_fmu  # noqa: F401  (session fixture: TruckCrane built once)
 from crane_fmi import shim_build
+from tools import need
 
 DRIVER = Path(__file__).resolve().parent / "fast_path_driver.py"
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux") or shim_build.compiler("linux64") is None,
-                                reason="the fast path is in the linux64 shim (needs gcc on x86-64 Linux)")
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the fast path is in the linux64 shim")
+
+
+@pytest.fixture(autouse=True)
+def _shim_compiler():
+    need(shim_build.compiler("linux64"), "no C compiler: the FMU has no linux64 shim, so no fast path")
 
 
 def run(scenario, fmu, fast, cwd):

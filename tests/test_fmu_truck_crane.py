@@ -520,14 +520,10 @@ def test_without_its_native_library_the_fmu_runs_on_the_python_kernels(fmu, tmp_
 def test_fmu_bundles_the_win64_kernel_beside_the_linux_one(fmu):
     """Both libraries of the current sources in resources/truck_crane/_native/: the
     loader takes the one named for the host's platform (tests/test_native_win64.py)."""
-    import os
-    import shutil
     import zipfile
     from truck_crane import native_build
-    if not shutil.which(native_build.MINGW_CC):
-        if os.environ.get("CI"):
-            pytest.fail("CI must install gcc-mingw-w64-x86-64 to bundle the win64 kernel")
-        pytest.skip("mingw-w64 not installed: the FMU carries no win64 kernel")
+    from tools import mingw_compiler
+    mingw_compiler("without it the FMU carries no win64 kernel")
     with zipfile.ZipFile(fmu) as zf:
         libs = sorted(n.rsplit("/", 1)[1] for n in zf.namelist() if "/_native/libcrane_eom-" in n)
     assert libs == sorted([native_build.library_name(),

@@ -23,13 +23,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import tools
 from crane_fmi import shim_build
+from tools import c_compiler, need, need_module, need_tool, on_ci
 
 ROOT = Path(__file__).resolve().parent.parent
 DRIVER = Path(__file__).resolve().parent / "hostile_driver.py"
 FMUS = ["TruckCrane", "LuffHydraulics", "CraneController"]
 FMI_OK, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 2, 3, 4
-CI = bool(os.environ.get("CI"))
 
 
 @pytest.fixture(scope="session")
@@ -269,9 +270,7 @@ def test_the_shim_declares_the_whole_fmi2_co_simulation_api():
 
 @pytest.mark.parametrize("platform", ["linux64", "win64"])
 def test_the_shim_compiles_without_warnings(platform, tmp_path):
-    cc = shim_build.compiler(platform)
-    if cc is None:
-        pytest.skip(f"no compiler for {platform}")
+    cc = need(shim_build.compiler(platform), f"no C compiler for the {platform} shim")
     (tmp_path / "shim_config.h").write_text('#define SHIM_LIBPYTHON "x"\n#define SHIM_LIBPYTHON_SONAME "y"\n')
     for source in shim_build._SOURCES[platform]:
         res = subprocess.run([cc, *shim_build.CFLAGS, *shim_build._PLATFORM_FLAGS[platform], "-Werror", "-c",
@@ -284,7 +283,8 @@ def test_the_shim_compiles_without_warnings(platform, tmp_path):
 def test_without_a_working_compiler_the_build_warns_and_keeps_pythonfmus_library(found, monkeypatch):
     md = b'<fmiModelDescription guid="g-1"><CoSimulation modelIdentifier="M"/></fmiModelDescription>'
     entries = {"modelDescription.xml": md, "binaries/linux64/M.so": b"pythonfmu", "binaries/win64/M.dll": b"dll"}
-    monkeypatch.setattr(shim_build, "compiler", lambda platform: shutil.which(found) if found else None)
+    monkeypatch.setattr(shim_build, "compiler",
+                        lambda platform: shutil.which(found) if found else None)    # not a tool check
     warnings = []
     assert shim_build.install_shim(entries, warn=warnings.append) == []
     assert entries["binaries/linux64/M.so"] == b"pythonfmu" and len(entries) == 3
@@ -302,7 +302,7 @@ def test_fmu_binaries_are_the_shim_with_pythonfmus_library_beside_it(hostile_fmu
         shipped = Path(pythonfmu.__file__).parent / "resources" / "binaries"
         for platform, own, inner in (("linux64", ".so", "libpythonfmu-export.so"),
                                      ("win64", ".dll", "pythonfmu-export.dll")):
-            if not (CI or shim_build.compiler(platform)):
+            if not (on_ci() or shim_build.compiler(platform)):
                 continue
             assert f"binaries/{platform}/{name}{own}" in names and f"binaries/{platform}/{inner}" in names
             assert zf.read(f"binaries/{platform}/{inner}") == (shipped / platform / inner).read_bytes()
@@ -398,8 +398,7 @@ def test_after_fmi2fatal_nothing_reaches_pythonfmu_and_the_host_survives(tmp_pat
     subprocess.run([sys.executable, "-c", "from pythonfmu.builder import FmuBuilder; "
                     "FmuBuilder.build_FMU('raiser_slave.py', dest='.')"], cwd=tmp_path, check=True,
                    capture_output=True)
-    if not shim_build.compiler("linux64"):
-        pytest.skip("no C compiler for the linux64 shim")
+    need(shim_build.compiler("linux64"), "no C compiler for the linux64 shim")
     fmu = tmp_path / "Raiser.fmu"
     assert "linux64" in shim_build.shim_fmu(fmu, warn=print)
     (r,) = shim_drive("fatal", fmu, tmp_path)
@@ -428,9 +427,7 @@ def _site_packages():
 
 
 def test_a_host_without_python_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler for the C host")
+    cc = c_compiler("builds the C host")
     try:
         shim_build.libpython_path()
     except FileNotFoundError as exc:   # a static interpreter: nothing a C host could embed
@@ -466,10 +463,8 @@ def _fmpy_rope_force(fmu, stop=1.0):
 
 def test_libcosim_without_python_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
     # libcosimc, the C library in the libcosimpy wheel, driven by a C program
-    libcosimpy = pytest.importorskip("libcosimpy")
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler for the C host")
+    libcosimpy = need_module("libcosimpy", "its wheel carries libcosimc (needs libatomic1)")
+    cc = c_compiler("builds the C host")
     from fmpy import read_model_description
     library = Path(libcosimpy.__file__).parent / "libcosimc" / "libcosimc.so"
     host = tmp_path / "cosim_c_host"
@@ -496,7 +491,7 @@ def test_the_ecos_command_preloads_nothing_for_ssp_packages_of_shimmed_fmus(host
 
 
 def test_the_ecos_command_line_runs_the_fmu_without_ld_preload(hostile_fmus, tmp_path):
-    pytest.importorskip("ecospy")
+    need_module("ecospy", "Ecos (needs Debian's libtbb12)")
     from crane_fmi.ecos_command import ecos_command
     argv, env = ecos_command(hostile_fmus["TruckCrane"], stop_time=0.5, step_size=0.01)
     assert "LD_PRELOAD" not in env
@@ -508,11 +503,8 @@ def test_the_ecos_command_line_runs_the_fmu_without_ld_preload(hostile_fmus, tmp
 
 
 def _win64_shim(hostile_fmus, tmp_path):
-    from truck_crane.native_build import mingw_compiler
-    if mingw_compiler() is None or not shutil.which("x86_64-w64-mingw32-objdump"):
-        if CI:
-            pytest.fail("CI must install gcc-mingw-w64-x86-64")
-        pytest.skip("mingw-w64 not installed (Debian: gcc-mingw-w64-x86-64)")
+    tools.mingw_compiler("builds the win64 shim")
+    need_tool("x86_64-w64-mingw32-objdump", why="reads the win64 shim's exports")
     with zipfile.ZipFile(hostile_fmus["TruckCrane"]) as zf:
         zf.extractall(tmp_path / "fmu")
     return tmp_path / "fmu" / "binaries" / "win64" / "TruckCrane.dll"
@@ -531,13 +523,10 @@ def test_the_win64_shim_exports_every_fmi2_function_and_needs_only_system_dlls(h
 
 def test_the_win64_shim_under_wine_checks_the_guid_and_reports_a_missing_python(hostile_fmus, tmp_path):
     dll = _win64_shim(hostile_fmus, tmp_path)
-    wine = shutil.which("wine64") or shutil.which("wine")
-    if wine is None:
-        pytest.skip("wine not installed: the win64 shim was not run")
+    wine = tools.wine("runs the win64 shim")
     from fmpy import read_model_description
-    from truck_crane.native_build import mingw_compiler
     exe = tmp_path / "win64_shim_host.exe"
-    subprocess.run([mingw_compiler(), "-O1", "-std=gnu99", "-I", str(ROOT / "fmu_src/crane_fmi/shim_src"),
+    subprocess.run([tools.mingw_compiler(), "-O1", "-std=gnu99", "-I", str(ROOT / "fmu_src/crane_fmi/shim_src"),
                     "-o", str(exe), str(ROOT / "tests/win64_shim_host.c")], check=True)
     guid = read_model_description(str(hostile_fmus["TruckCrane"])).guid
     windows_path = "Z:" + str(dll).replace("/", "\\")

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import ctypes
 import math
-import shutil
 import subprocess
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from tools import need_tool
 from truck_crane import layout, native
 from truck_crane.derivation import layout_headers
 from truck_crane.model import CraneModel
@@ -24,7 +24,6 @@ from truck_crane.signals import OUTPUT_INDEX, OUTPUTS, families, identifier
 from truck_crane.simulator import CraneSimulator
 
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer")
-CC = shutil.which("gcc") or shutil.which("cc")
 
 
 # ---- the ABI tag -------------------------------------------------------------------
@@ -202,13 +201,12 @@ def driver_source() -> str:
 @pytest.fixture(scope="module")
 def c_report(tmp_path_factory):
     """Output of the driver compiled against the generated headers with crane_checks.c."""
-    if CC is None:
-        pytest.fail("no C compiler")
+    cc = need_tool("gcc", "cc", why="builds the layout driver")
     d = tmp_path_factory.mktemp("layout_c")
     (d / "driver.c").write_text(driver_source())
     exe = d / "driver"
     src = layout_headers.NATIVE_SRC
-    built = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", *SANITIZE, "-I", str(src),
+    built = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", *SANITIZE, "-I", str(src),
                             str(d / "driver.c"), str(src / "crane_checks.c"), "-o", str(exe), "-lm"],
                            capture_output=True, text=True)
     assert built.returncode == 0, built.stderr

@@ -13,7 +13,6 @@ import ctypes
 import itertools
 import math
 import random
-import shutil
 import struct
 import subprocess
 import sys
@@ -21,6 +20,7 @@ import sys
 import numpy as np
 import pytest
 
+from tools import need_tool
 from truck_crane import native, native_build
 from truck_crane.model import CraneModel
 from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameters
@@ -46,15 +46,16 @@ def sources():
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
+    gcc = need_tool("gcc", why="builds the C model under test")
     d = tmp_path_factory.mktemp("crane_build")
     objects = []
     for src in sources():
         obj = d / (src.stem + ".o")
         extra = GENERATED_RELAXED if src.parent.name == "generated" else []
-        subprocess.run(["gcc", *STRICT, *extra, "-I", str(SRC), "-c", str(src), "-o", str(obj)], check=True)
+        subprocess.run([gcc, *STRICT, *extra, "-I", str(SRC), "-c", str(src), "-o", str(obj)], check=True)
         objects.append(str(obj))
     lib_path = d / "libcrane_build_test.so"
-    subprocess.run(["gcc", "-shared", "-Wl,--no-undefined", "-o", str(lib_path), *objects, "-lm"], check=True)
+    subprocess.run([gcc, "-shared", "-Wl,--no-undefined", "-o", str(lib_path), *objects, "-lm"], check=True)
     return d, lib_path
 
 
@@ -325,13 +326,13 @@ int main(int argc, char **argv)
 """
 
 
-@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 def test_under_valgrind(built, tmp_path):
+    valgrind = need_tool("valgrind", why="memcheck of the C model")
     d, lib_path = built
     driver = tmp_path / "driver.c"
     driver.write_text(DRIVER)
     exe = tmp_path / "driver"
-    subprocess.run(["gcc", "-g", *STRICT, "-I", str(SRC), str(driver), "-o", str(exe),
+    subprocess.run([need_tool("gcc"), "-g", *STRICT, "-I", str(SRC), str(driver), "-o", str(exe),
                     str(lib_path), f"-Wl,-rpath,{d}", "-lm"], check=True)
     rng = random.Random(3)
     sets = [{n: p.value for n, p in PARAMETERS.items()}]
@@ -340,7 +341,7 @@ def test_under_valgrind(built, tmp_path):
     sets += [bad, dict(sets[0], **{"load.mass": math.nan})]
     data = tmp_path / "sets.bin"
     data.write_bytes(b"".join(np.array([float(v[n]) for n in NAMES]).tobytes() for v in sets))
-    res = subprocess.run(["valgrind", "--tool=memcheck", "--error-exitcode=1", "--leak-check=full",
+    res = subprocess.run([valgrind, "--tool=memcheck", "--error-exitcode=1", "--leak-check=full",
                           "--errors-for-leak-kinds=definite,indirect", "-q", str(exe), str(data)],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-3000:]

@@ -8,13 +8,14 @@ beside unit entries, as in the first-order matrix).
 from __future__ import annotations
 
 import ctypes
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import root
+
+from tools import need_tool
 
 SRC = Path(__file__).resolve().parents[1] / "fmu_src" / "truck_crane" / "native_src"
 CFLAGS = ["-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-fPIC", "-ffp-contract=off"]
@@ -26,9 +27,7 @@ SINGULAR, NO_CONVERGENCE, BAD_ARGUMENT = 1, 2, 3     # crane_linalg.h
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.fail("no C compiler")
+    cc = need_tool("gcc", "cc", why="builds the C linear algebra under test")
     out = tmp_path_factory.mktemp("linalg") / "liblinalg.so"
     subprocess.run([cc, *CFLAGS, "-shared", "-o", str(out), str(SRC / "crane_linalg.c"),
                     str(SRC / "crane_powell.c"), "-lm"], check=True, capture_output=True, text=True)

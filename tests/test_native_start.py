@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -43,6 +42,7 @@ import numpy as np
 import pytest
 
 from crane_cosim.scenario_files import load_scenario
+from tools import need_tool
 from truck_crane import native_build, scenarios, statics
 from truck_crane import linearize, modal_damping, substep
 from truck_crane.model import N_Q, CraneModel
@@ -86,9 +86,7 @@ def _compile(cc, out_dir: Path, others, ours) -> list[Path]:
 
 @pytest.fixture(scope="module")
 def build(tmp_path_factory):
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.fail("no C compiler")
+    cc = need_tool("gcc", "cc", why="builds the C start under test")
     out = tmp_path_factory.mktemp("native_start")
     others, ours = _sources()
     objs = _compile(cc, out, others, ours)
@@ -626,9 +624,7 @@ def test_valgrind_memcheck(build, lib, tmp_path):
     """A C driver through the whole start (statics with its fallback, lift cases 2 and 4
     with their helper models, damping, sub-step) under memcheck: no error, no leak; and
     its results are the library's."""
-    valgrind = shutil.which("valgrind")
-    if valgrind is None:
-        pytest.fail("valgrind is not installed")
+    valgrind = need_tool("valgrind", why="memcheck of the C start")
     cc, out, objs, _ = build
     src = tmp_path / "driver.c"
     src.write_text(DRIVER)

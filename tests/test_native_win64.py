@@ -5,13 +5,12 @@ What the DLL computes is checked against the Linux library by ``bench/check_win6
 under wine (too large an install for every CI run); these tests need mingw-w64 only,
 which CI installs (.ci/run). Not tested anywhere: a Windows Python host.
 """
-import os
 import re
-import shutil
 import subprocess
 
 import pytest
 
+from tools import need_tool
 from truck_crane import native_build
 
 OBJDUMP = "x86_64-w64-mingw32-objdump"
@@ -22,11 +21,8 @@ USED = [f"crane_{k}" for k in ("generators", "potential", "dissipation", "cylind
 
 
 def need_mingw():
-    if shutil.which(native_build.MINGW_CC) and shutil.which(OBJDUMP):
-        return
-    if os.environ.get("CI"):
-        pytest.fail(f"CI must install gcc-mingw-w64-x86-64 ({native_build.MINGW_CC}, {OBJDUMP})")
-    pytest.skip("mingw-w64 not installed (Debian: gcc-mingw-w64-x86-64)")
+    need_tool(native_build.MINGW_CC, why="cross-compiles the win64 kernel")
+    need_tool(OBJDUMP, why="reads the win64 kernel's exports and imports")
 
 
 @pytest.mark.parametrize("platform, name", [

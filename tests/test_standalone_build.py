@@ -18,9 +18,9 @@ from lxml import etree
 
 from crane_standalone import builder, config_header
 from crane_standalone.specs import STANDALONE_FMUS
+import tools
 from standalone_fixtures import DRIVER, HELPERS, ROOT, flavours, records  # noqa: F401  (fixture)
 
-CI = bool(os.environ.get("CI"))
 FMI2_FUNCTIONS = {
     "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate", "fmi2FreeInstance",
     "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
@@ -62,7 +62,7 @@ def test_the_binaries_need_only_the_c_library_and_export_the_fmi2_functions(flav
     assert sorted(d.lower() for d in builder.dependencies("win64", dll)) == ["kernel32.dll", "msvcrt.dll"]
     nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True).stdout
     assert {line.split()[-1] for line in nm.splitlines() if " T " in line} == FMI2_FUNCTIONS
-    objdump = shutil.which("x86_64-w64-mingw32-objdump") or "objdump"
+    objdump = tools.need_tool("x86_64-w64-mingw32-objdump", "objdump", why="reads the DLL's exports")
     info = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
     assert set(re.findall(r"^\s+\[\s*\d+\]\s+(\w+)\s*$", info, re.M)) == FMI2_FUNCTIONS
 
@@ -135,8 +135,7 @@ def _driver_outputs(fmu, cases, cwd):
 
 @pytest.mark.parametrize("name", ["LuffHydraulics"])     # (the one with libm calls; a CMake run takes seconds)
 def test_a_rebuild_from_the_sources_with_fmpys_cmake_build_gives_the_same_outputs(flavours, name, tmp_path):
-    if not shutil.which("cmake"):
-        pytest.skip("cmake not installed")
+    tools.need_tool("cmake", why="fmpy's build_platform_binary runs it")
     from fmpy.build import build_platform_binary
     fmu = flavours["standalone"][name]
     unzipped = _extract(fmu, tmp_path / "fmu")
@@ -170,7 +169,7 @@ def _fmpy_rows(fmu, case, cwd):
 
 @pytest.mark.parametrize("name", HELPERS)
 def test_a_c_host_without_python_runs_the_fmu(flavours, name, tmp_path):
-    from truck_crane.native_build import c_compiler
+    from tools import c_compiler
     fmu = flavours["standalone"][name]
     md = read_model_description(str(fmu))
     unzipped = _extract(fmu, tmp_path / "fmu")
@@ -188,22 +187,12 @@ def test_a_c_host_without_python_runs_the_fmu(flavours, name, tmp_path):
     assert rows == _fmpy_rows(fmu, case, tmp_path)      # the same binary: the same numbers
 
 
-def _wine():
-    return shutil.which("wine64") or shutil.which("wine") or (
-        "/usr/lib/wine/wine64" if os.access("/usr/lib/wine/wine64", os.X_OK) else None)
-
-
 def test_the_win64_dlls_run_in_a_c_host_under_wine(flavours, tmp_path):
-    from truck_crane.native_build import mingw_compiler
-    if mingw_compiler() is None:
-        if CI:
-            pytest.fail("CI must install gcc-mingw-w64-x86-64")
-        pytest.skip("mingw-w64 not installed")
-    wine = _wine()
-    if wine is None:          # the imports were checked above (objdump): KERNEL32 and msvcrt only
-        pytest.skip("wine not installed (Debian: wine64): the win64 DLLs were checked with objdump, not run")
+    mingw = tools.mingw_compiler("builds the win64 C host")
+    # without wine, the DLLs' imports were still checked with objdump: KERNEL32 and msvcrt only
+    wine = tools.wine("runs the win64 DLLs in a C host")
     exe = tmp_path / "c_host.exe"
-    subprocess.run([mingw_compiler(), "-O1", "-std=c99", "-Wall", "-Wextra", "-Werror", "-I",
+    subprocess.run([mingw, "-O1", "-std=c99", "-Wall", "-Wextra", "-Werror", "-I",
                     str(builder.fmi_headers()), "-o", str(exe), str(ROOT / "tests" / "standalone_c_host.c")],
                    check=True)
     for name in HELPERS:

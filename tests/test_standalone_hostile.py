@@ -121,7 +121,7 @@ def test_serialized_states_truncated_foreign_or_garbage_are_refused_with_the_sam
 
 
 def _sanitized(tmp_path, fmu, name, flags):
-    from truck_crane.native_build import c_compiler
+    from tools import c_compiler
     src = tmp_path / name
     with zipfile.ZipFile(fmu) as zf:
         zf.extractall(src)
@@ -133,7 +133,7 @@ def _sanitized(tmp_path, fmu, name, flags):
 
 
 def test_a_c_host_with_null_pointers_a_printf_logger_fuzzed_states_and_threads_under_asan(flavours, tmp_path):
-    from truck_crane.native_build import c_compiler
+    from tools import c_compiler
     flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", "-g", "-fno-omit-frame-pointer",
              "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
     libs = [_sanitized(tmp_path, flavours["standalone"][n], n, flags) for n in HELPERS]
@@ -162,7 +162,7 @@ def test_a_c_host_with_null_pointers_a_printf_logger_fuzzed_states_and_threads_u
 
 
 def test_numbers_in_messages_are_written_as_python_writes_them(flavours, tmp_path):
-    from truck_crane.native_build import c_compiler
+    from tools import c_compiler
     src = tmp_path / "src"
     with zipfile.ZipFile(flavours["standalone"]["LuffHydraulics"]) as zf:
         zf.extractall(src)
