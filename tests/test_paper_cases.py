@@ -1,13 +1,16 @@
 """The paper's idealization of Table 1: lift case 4 (impact load), the rigid rope in
-cases 1 and 4, the velocity-step hoist start and the output boom.dip_vertical_paper."""
+cases 1 and 4, the velocity-step hoist start, the output boom.dip_vertical_paper, the
+paper's slew 0 (boom over the side) and what drives q7."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
 from truck_crane.api import run_scenario
 from truck_crane.parameters import ParameterError, resolve_parameters
-from truck_crane.scenarios import paper_case
+from truck_crane.scenarios import PAPER_SLEW, paper_case
 from truck_crane.signals import OUTPUT_INDEX as OI
 from truck_crane.simulator import CraneSimulator
 from truck_crane.statics import initial_state, unloaded_model
@@ -86,3 +89,48 @@ def test_paper_case2_is_an_impact_load():
 def test_paper_case_numbers_refused():
     with pytest.raises(ValueError, match="paper case 3"):
         paper_case(3)
+
+
+def test_paper_runs_at_the_paper_slew_and_no_pad_lifts_in_case2():
+    """The paper's slew 0 is the model's 90 deg (boom over the right side): there no pad
+    lifts off under the impact load ("minimum differences" between the support
+    responses of cases I and II); at the model's slew 0 both front pads would."""
+    assert paper_case(1).parameters["slew.angle_start"] == PAPER_SLEW == pytest.approx(math.pi / 2)
+    side = run_scenario(paper_case(2, duration=2.0))
+    rear = run_scenario(paper_case(2, duration=2.0, **{"slew.angle_start": 0.0}))
+    assert min(side[f"q[{i}]"].min() for i in range(4)) > 0.0
+    assert rear["q[0]"].min() < -1e-3 and rear["q[1]"].min() < -1e-3
+    # the loaded side's front pad is pressed about as the paper's S1 (5.2 mm), the other
+    # front pad stays pressed too (paper S0 0.2 mm, "a minor separation")
+    one = run_scenario(paper_case(1, duration=2.0))
+    assert 0.004 < one["q[1]"].min() < 0.006 and 0.0 < one["q[0]"].min() < one["q[1]"].min()
+
+
+SYMMETRIC_UPPER = {"upper.cab_y": 0.0, "upper.drive_y": 0.0}
+SYMMETRIC_CARRIER = {"support.outrigger_front_x": 2.25, "support.outrigger_rear_x": -2.25,
+                     "chassis.cab_x": 0.0, "chassis.drive_x": 0.0}
+
+
+@pytest.mark.parametrize("slew, over, symmetric", [
+    (0.0, SYMMETRIC_UPPER, True),                              # boom over the rear, upper offsets 0
+    (0.0, {}, False),                                          # the cab and drive unit beside the boom
+    (math.pi / 2, SYMMETRIC_UPPER, False),                     # over the side: pads ahead of / behind the axis
+    (math.pi / 2, dict(SYMMETRIC_UPPER, **SYMMETRIC_CARRIER), True)])
+def test_q7_comes_only_from_asymmetry_about_the_boom_plane(slew, over, symmetric):
+    r = run_scenario(paper_case(1, duration=1.0, **dict({"slew.angle_start": slew}, **over)))
+    q7 = np.abs(r["q[7]"]).max()
+    if symmetric:
+        assert q7 < 1e-14, q7
+    else:
+        assert q7 > 5e-6, q7
+
+
+def test_the_rigid_rope_has_no_lead_line():
+    """hoist.drum_y acts through the elastic rope's lead line only: the paper runs' q7 does
+    not depend on it, the elastic rope's does."""
+    base = run_scenario(paper_case(1, duration=1.0))
+    lead = run_scenario(paper_case(1, duration=1.0, **{"hoist.drum_y": 0.29}))
+    np.testing.assert_array_equal(base["q[7]"], lead["q[7]"])
+    e0 = run_scenario(paper_case(1, duration=1.0, **{"hoist.mode": 2}))
+    e1 = run_scenario(paper_case(1, duration=1.0, **{"hoist.mode": 2, "hoist.drum_y": 0.29}))
+    assert abs(e1["q[7]"][0] - e0["q[7]"][0]) > 1e-5

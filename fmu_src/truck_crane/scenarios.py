@@ -30,12 +30,18 @@ def table1_case(case: int, duration: float = 10.0, **overrides) -> Scenario:
 # velocity step at t = 0 (its assumed q13(t), every velocity zero at t = 0). The paper
 # does not state the hoist speed; PAPER_HOIST_SPEED is fitted on case I together with
 # the boom and bearing stiffnesses (truck_crane.calibration).
-PAPER_HOIST_SPEED = 0.645   # m/s, calibrated (see calibration.py)
+PAPER_HOIST_SPEED = 0.637   # m/s, calibrated, an effective value of the paper's start (calibration.py)
 PAPER_DURATION = 5.0        # s: the winch runs throughout (3.4 s of drive operation in the text)
 PAPER_STEP_TIME = 0.005     # s: drive.time_constant of the paper runs; with hoist.max_accel
                             # 100 m/s2 the winch is within 1 % of its speed after about 25 ms, a step
                             # against the 0.8 Hz and 3.7 Hz modes that Table 1 shows
 PAPER_GROUND_Z = 0.0        # m: the site level on which the paper's load lies at t = 0
+# The paper's q11 = 0 in the model's frame: the boom over the right side of the carrier
+# (over S1, S3), 90 deg from the model's slew 0 (boom over the rear). The paper's text
+# does not fix its slew 0 (its Fig. 1 does); this is the reading its non-fitted numbers
+# select: support minima, q7 and no lift-off in case II (validation report, "The
+# paper's slew 0 and support numbering").
+PAPER_SLEW = math.pi / 2    # rad, slew.angle_start of the paper runs
 
 
 def paper_rope_length(params: dict) -> float:
@@ -57,7 +63,8 @@ def paper_rope_length(params: dict) -> float:
 
 def paper_case(case: int, hoist_speed: float | None = None, duration: float = PAPER_DURATION,
                **overrides) -> Scenario:
-    """The paper's Table 1 runs on the paper's own terms: 3 t at slew 0, rigid rope
+    """The paper's Table 1 runs on the paper's own terms: 3 t at the paper's slew 0
+    (``PAPER_SLEW``: the boom over the right side of the carrier), rigid rope
     (``hoist.mode`` 0), the winch started as a velocity step at t = 0 and running on,
     the load lifted from where it lies on the ground (``paper_rope_length``) with no
     ground force acting on it afterwards (the paper's eq. 12 has none: the contact is
@@ -72,7 +79,7 @@ def paper_case(case: int, hoist_speed: float | None = None, duration: float = PA
     if case not in (1, 2):
         raise ValueError(f"paper case {case!r} is not 1 (rope tight) or 2 (impact load)")
     v = PAPER_HOIST_SPEED if hoist_speed is None else float(hoist_speed)
-    params = {"load.lift_case": 1 if case == 1 else 4, "load.mass": 3000.0, "slew.angle_start": 0.0,
+    params = {"load.lift_case": 1 if case == 1 else 4, "load.mass": 3000.0, "slew.angle_start": PAPER_SLEW,
               "hoist.mode": 0, "hoist.max_accel": 100.0, "drive.time_constant": PAPER_STEP_TIME,
               "load.ground_level": NO_GROUND}
     params.update(overrides)
@@ -81,7 +88,7 @@ def paper_case(case: int, hoist_speed: float | None = None, duration: float = PA
     label = "I, rope tight" if case == 1 else "II, impact load"
     return Scenario(f"paper_case{case}", params, {"hoist.speed_cmd": v},
                     duration=duration, output_interval=0.01,
-                    description=f"Paper Table 1, case {label}: 3 t, slew 0, rigid rope, "
+                    description=f"Paper Table 1, case {label}: 3 t, paper's slew 0 (boom over the right side), rigid rope, "
                                 f"hoist velocity step to {v:g} m/s at t = 0")
 
 
