@@ -1,5 +1,6 @@
 """The validation report generator (crane_report) in --short mode: it runs end to end
-and its key numbers hold (Table 1 case 1, energy balance, natural frequencies)."""
+and its key numbers hold (Table 1 case 1, the paper's slew 0, what the calibration
+fitted, energy balance, natural frequencies)."""
 import json
 import subprocess
 import sys
@@ -21,15 +22,16 @@ def report(tmp_path_factory):
 def test_writes_report_figures_and_parameter_table(report):
     out, numbers = report
     text = (out / "validation.md").read_text()
-    for title in ("Table 1", "Energy balance", "Convergence", "Natural frequencies",
-                  "dynamic factor", "tipping", "rigid rope"):
+    for title in ("Table 1", "slew 0 and support numbering", "What drives q7", "What the calibration fitted",
+                  "Energy balance", "Convergence", "Natural frequencies", "dynamic factor", "tipping", "rigid rope"):
         assert title.lower() in text.lower()
-    for fig in ("table1_q0", "table1_q1", "table1_q14", "energy_balance", "dynamic_factor",
+    for fig in ("table1_q0", "table1_q1", "table1_q14", "paper_rope_force", "energy_balance", "dynamic_factor",
                 "tipping_rear", "rope_rigid_vs_elastic"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 1000
         assert f"figures/{fig}.png" in text
     params = (out / "parameters.md").read_text()
     assert "`boom.EI_vertical`" in params and "calibrated" in params
+    assert "## The calibrated defaults and why" in params and "--bounded" in params
     assert numbers["meta"]["short"] is True
 
 
@@ -39,7 +41,36 @@ def test_table1_case1_within_10_percent_of_paper(report):
     assert set(errors) == {"q8 max", "q8 min", "q14 max", "q14 min"}
     for name, e in errors.items():
         assert abs(e) < 0.10, (name, e)
-    assert len(n["table1"]["targets"]) == 10 and len(n["table1"]["readings"]) == 6
+    assert len(n["table1"]["targets"]) == 10
+
+
+def test_the_reading_table_selects_the_adopted_slew(report):
+    """Every reading keeps its numbers; the decision (slew of the best score, the model's
+    own numbering within 5 % of it) is the reading the paper scenarios use."""
+    _, n = report
+    o = n["orientation"]
+    assert len(o["readings"]) == 8
+    for e in o["readings"]:
+        assert set(e["errors"]) >= {"q0 min I [mm]", "q1 min I [mm]", "q7 max I [rad]", "q7 min II [rad]"}
+    assert o["decided"] == o["adopted"]
+    assert o["readings"][o["adopted"]]["slew"] == o["paper_slew"]
+    assert o["readings"][o["adopted"]]["lifts_II"] == [] and o["readings"][0]["lifts_II"] == [0, 1]
+
+
+def test_the_bounded_start_and_the_rope_force_are_reported(report):
+    _, n = report
+    f = n["fitted"]
+    assert f["rope_peaks"]["step, case I"]["F0_w"] > 3.0
+    assert f["rope_peaks"]["bounded, case I"]["start_w"] <= 1.5 * 1.01
+    assert f["bounded_fit"]["hoist_speed"] <= 0.4 + 1e-9
+    assert "q[8] I max" in f["cells_lost"]
+
+
+def test_pendulum_damping_is_stated_apart(report):
+    out, n = report
+    lo, hi = n["modes"]["pendulum_damping_range"]
+    assert hi < 0.01 <= n["modes"]["structural_damping_range"][0]
+    assert f"{100 * lo:.2f}-{100 * hi:.2f} %" in (out / "validation.md").read_text()
 
 
 def test_modal_damping_within_the_stated_ranges_on_outriggers_and_tyres(report):

@@ -204,6 +204,11 @@ def section_modes(ctx: Context) -> Section:
     spec = [[i + 1, g(f, 4), f"q{c} ({Q_LABEL.get(c, '')})", f"{100 * s:.0f} %"] for i, (f, c, s) in enumerate(rows)]
     damping = {label: modal_damping(p) for label, p in DAMPING_CONFIGS}
     numbers["modal_damping"] = damping
+    zs = [r["zeta"] for rows_ in damping.values() for r in rows_ if r["kind"] == "load sway (pendulum)"]
+    zst = [r["zeta"] for rows_ in damping.values() for r in rows_ if r["kind"] != "load sway (pendulum)"]
+    numbers["pendulum_damping_range"] = [min(zs), max(zs)]
+    numbers["structural_damping_range"] = [min(zst), max(zst)]
+    sway = f"{100 * min(zs):.2f}-{100 * max(zs):.2f} %"
     drift = slew_drift()
     numbers["slew_drift"] = drift
     drows = []
@@ -248,16 +253,20 @@ strain energy that group holds (damping matrix C = M Phi diag(2 zeta_i omega_i) 
 over the mass-normalized modes Phi), so no mode gets more than the largest group ratio
 from the structure, whatever its frequency. The values were chosen so that every
 structural mode lies within 1-10 % of critical and the slewing-bearing mode within
-2-5 %, on outriggers and on tyres. The load sway modes are a rigid-body pendulum: nothing structural
-damps them (air drag is not modelled), so they are listed but not judged.
+2-5 %, on outriggers and on tyres: in the three tables below the structural and bearing
+modes have {100 * min(zst):.1f}-{100 * max(zst):.1f} %. The load's pendulum (sway) modes are stated apart:
+{sway} of critical. They are a rigid-body pendulum that nothing structural damps (air
+drag is not modelled; what they have comes from their coupling to the crane), so they
+are listed but not judged.
 
 {_damping_markdown(damping)}
 
 The damping matrix belongs to the configuration it was built in: its modes change as
 the crane slews, luffs, telescopes or pays out rope. The simulator rebuilds it (from
 the state at that moment, rates taken as zero) whenever the configuration has moved
-from the last build by more than {lim}; within those every mode below 100 Hz was
-measured at 1.5-6.5 % and the bearing mode at 2.1-2.9 % with all four moved at once.
+from the last build by more than {lim}; within those every structural mode below
+100 Hz was measured at 1.5-6.5 % and the bearing mode at 2.1-2.9 % with all four moved
+at once (the load's pendulum modes apart: they have {sway}, as in the tables above).
 The matrix is part of the saved FMU state (as the state it was built from), so a
 restored state runs on exactly. Slewing 3 t at 2 rpm on outriggers, the ratios at the end
 (rates zeroed):

@@ -5,7 +5,8 @@ Nothing else in the report is typed in; every model number is computed.
 from __future__ import annotations
 
 # Mijailovic, "General mechanical-mathematical model of truck-crane", Table 1.
-# Case I: rope tight, force = weight (model lift case 1); case II: rope slack (model case 3).
+# Case I: rope tight, force = weight (model lift case 1); case II: rope not tight, the
+# impact load (model lift case 4).
 # q7, q8 in rad, q14 in deg.
 PAPER_TABLE1 = {
     "q[7]": {"I": {"max": 0.00011, "min": -0.00034, "ampl": 0.00044},
@@ -22,6 +23,10 @@ PAPER_RATIO_AMPL = {"q[7]": 1.37, "q[8]": 2.62, "q[14]": 1.96}
 PAPER_L_OVER_DEFLECTION = {"tight lift (case I)": 64.5, "slack lift (case II)": 45.0, "slewing": 66.0}
 # paper's Figures 3-4: support S0 separation during case I, S1 minimum
 PAPER_Q0_MIN, PAPER_Q1_MIN = 0.0002, 0.0052      # m, as printed next to Fig. 3 and 4 (case I)
+
+# Class value (not the paper's): tilt stiffness of a slewing-ring bearing of a crane of
+# this class together with its bolted frames, N m/rad
+BEARING_TILT_CLASS = (1e8, 1e9)
 
 # EN 13001-2:2014, dynamic factor phi2 = phi2min + beta2 v_h, drive class HD1
 EN13001_BETA2 = {"HC1": 0.17, "HC2": 0.34, "HC3": 0.51, "HC4": 0.68}        # s/m

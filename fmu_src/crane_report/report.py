@@ -10,11 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import convergence, dynamic_factor, energy, impact_modes, modes, table1, tipping
+from . import convergence, dynamic_factor, energy, fitted, impact_modes, modes, orientation, q7, table1, tipping
 from .context import Context
-from .parameters_doc import parameters_markdown
+from .parameters_doc import parameter_tables, parameters_markdown
 
-SECTIONS = (table1.section_table1, impact_modes.section_impact_modes, table1.section_deflection,
+SECTIONS = (table1.section_table1, orientation.section_orientation, q7.section_q7, fitted.section_fitted,
+            impact_modes.section_impact_modes, table1.section_deflection,
             energy.section_energy, convergence.section_convergence, modes.section_modes, dynamic_factor.section_dynamic_factor,
             tipping.section_tipping, table1.section_rigid_rope)
 
@@ -82,7 +83,7 @@ Contents: {', '.join(f'[{s.title}](#{i + 1}-{s.key})' for i, s in enumerate(sect
     numbers["meta"] = {"short": short, "seconds": total, "commit": _commit(),
                        "section_seconds": {s.key: s.seconds for s in sections}}
     (out / "validation.json").write_text(json.dumps(_jsonable(numbers), indent=1))
-    (out / "parameters.md").write_text(parameters_markdown())
+    (out / "parameters.md").write_text(parameters_markdown(numbers.get("fitted")))
     refresh_model_parameters(out / "model.md")
     return numbers
 
@@ -99,6 +100,6 @@ def refresh_model_parameters(path: Path) -> bool:
         return False
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
-    table = "#" + parameters_markdown().split("\n", 4)[-1].replace("\n## ", "\n### ")
+    table = parameter_tables("###")
     path.write_text(f"{head}{BEGIN}\n{table}\n{END}{tail}")
     return True

@@ -1,7 +1,8 @@
 """Paper Table 1 on the paper's own terms (impact load, rigid rope, velocity-step hoist,
-q8 from the unloaded boom), the physical lift beside it, the readings of slew 0 and
-the support numbering, boom length over tip deflection, and the elastic rope against
-the paper's rigid rope."""
+q8 from the unloaded boom), the physical lift beside it, boom length over tip
+deflection, and the elastic rope against the paper's rigid rope. The readings of the
+paper's slew 0 are in orientation.py, q7 in q7.py, the calibration's meaning in
+fitted.py."""
 from __future__ import annotations
 
 import math
@@ -15,11 +16,10 @@ from truck_crane.linearize import damped_modes
 from truck_crane.simulator import CraneSimulator
 from truck_crane.parameters import PARAMETERS
 from truck_crane.scenarios import (HOIST_SPEED, HOIST_START, HOIST_STOP, PAPER_DURATION, PAPER_HOIST_SPEED,
-                                   paper_case, slew_90, table1_case)
+                                   PAPER_SLEW, paper_case, slew_90, table1_case)
 
 from .context import Context, Section, g, md_table
-from .references import (PAPER_L_OVER_DEFLECTION, PAPER_Q0_MIN, PAPER_Q1_MIN, PAPER_RATIO_AMPL,
-                         PAPER_RATIO_MAX, PAPER_TABLE1)
+from .references import PAPER_L_OVER_DEFLECTION, PAPER_RATIO_AMPL, PAPER_RATIO_MAX, PAPER_TABLE1
 
 COORDS = ("q[7]", "q[8]", "q[14]")
 UNIT = {"q[7]": "rad", "q[8]": "rad", "q[14]": "deg"}
@@ -30,16 +30,6 @@ PHYSICAL = {"I": 1, "II": 3}       # paper case -> model lift case of the physic
 TARGETS_II = (("q8 max, case II", 0.02221, 0.15), ("q8 max ratio II/I", 1.46, 0.15),
               ("q8 amplitude ratio II/I", 2.62, 0.15), ("q14 max ratio II/I", 1.23, 0.25),
               ("q14 amplitude ratio II/I", 1.96, 0.25), ("boom length / max deflection, case II", 45.0, 0.15))
-# Readings of the paper's slew 0 and support numbering (none is fixed by its text):
-# (label, slew.angle_start, model support shown as the paper's S0, as its S1)
-READINGS = (("project's reading: boom over the rear, S0/S1 front left/right", 0.0, 0, 1),
-            ("slew 0 = boom over the front", math.pi, 0, 1),
-            ("slew 0 = boom to the right (over S1, S3)", math.pi / 2, 0, 1),
-            ("slew 0 = boom to the left (over S0, S2)", -math.pi / 2, 0, 1),
-            ("S1 = rear left (supports numbered along a side)", 0.0, 0, 2),
-            ("S1 = rear right (supports numbered diagonally)", 0.0, 0, 3))
-
-
 def durations(ctx: Context) -> dict:
     return {"table1": 5.0 if ctx.short else 10.0, "slew": 12.0 if ctx.short else 30.0}
 
@@ -50,9 +40,11 @@ def paper_runs(ctx: Context) -> dict:
 
 
 def table1_runs(ctx: Context) -> dict:
-    """The physical lifts: elastic rope, winch ramped, load hanging (I) or on the ground (II)."""
+    """The physical lifts beside the paper runs: elastic rope, winch ramped, load hanging
+    (I) or on the ground (II), at the paper's slew 0 (``PAPER_SLEW``)."""
     d = durations(ctx)["table1"]
-    return {c: ctx.run(f"table1_case{m}", table1_case(m, duration=d)) for c, m in PHYSICAL.items()}
+    return {c: ctx.run(f"table1_case{m}_paper_slew", table1_case(m, duration=d, **{"slew.angle_start": PAPER_SLEW}))
+            for c, m in PHYSICAL.items()}
 
 
 def extremes(r) -> dict:
@@ -94,26 +86,6 @@ def _role(n, case, k):
     if case == "I" and n in ("q[8]", "q[14]"):
         return "from calibrated"
     return "predicted"
-
-
-def support_readings(ctx: Context) -> list[dict]:
-    """q0, q1 minima and q7 extremes of paper case I under each reading of READINGS."""
-    rows = []
-    for label, slew, s0, s1 in READINGS:
-        entry = {"reading": label, "slew": slew}
-        for c in (1, 2):
-            key = "paper_case1" if (c == 1 and slew == 0.0) else ("paper_case2" if slew == 0.0 else None)
-            sc = paper_case(c, **{"slew.angle_start": slew})
-            r = ctx.run(key or f"paper_case{c}_slew{slew:.4f}", sc)
-            entry[c] = {"q0_min": float(r[f"q[{s0}]"].min()), "q1_min": float(r[f"q[{s1}]"].min()),
-                        "q7_max": float(r["q[7]"].max()), "q7_min": float(r["q[7]"].min())}
-        p = PAPER_TABLE1["q[7]"]["I"]
-        e = entry[1]
-        entry["errors"] = {"q0": e["q0_min"] / PAPER_Q0_MIN - 1, "q1": e["q1_min"] / PAPER_Q1_MIN - 1,
-                           "q7max": e["q7_max"] / p["max"] - 1, "q7min": e["q7_min"] / p["min"] - 1}
-        entry["score"] = float(np.sqrt(np.mean([x * x for x in entry["errors"].values()])))
-        rows.append(entry)
-    return rows
 
 
 def bearing_mode_damping(params: dict) -> float:
@@ -187,17 +159,10 @@ def section_table1(ctx: Context) -> Section:
                      g(f(model), 4), g(f(pm), 4)])
     phi_paper2 = float(runs["II"]["rope.force"][1:].max() / w_hook)
     phi_phys = float(phys["II"]["rope.force"].max() / w_hook)
-    readings = support_readings(ctx)
     light = light_bearing_damping(ctx)
     lrows = [[k, g(t["paper"], 4), g(targets[k]["model"], 4), pct(targets[k]["error"]), g(t["model"], 4),
               pct(t["error"]), f"{100 * t['tolerance']:.0f} %"] for k, t in light["targets"].items()]
-    rrows = []
-    for e in readings:
-        a, b = e[1], e[2]
-        rrows.append([e["reading"], g(1e3 * a["q0_min"], 3), g(1e3 * a["q1_min"], 3), g(a["q7_max"], 3),
-                      g(a["q7_min"], 3), g(1e3 * b["q0_min"], 3), g(1e3 * b["q1_min"], 3), f"{e['score']:.2f}"])
-    best = min(readings, key=lambda e: e["score"])
-    numbers = {"model": model, "targets": targets, "physical": pm, "readings": readings,
+    numbers = {"model": model, "targets": targets, "physical": pm,
                "duration_spread": spread, "light_bearing_damping": light, "paper_II_rope_peak_over_weight": phi_paper2,
                "physical_II_rope_peak_over_weight": phi_phys,
                "case1_rel_error": {f"{a} {b}": targets[f"{a} {b}, case I"]["error"] for a, b in PAPER_CASE1},
@@ -231,6 +196,9 @@ def section_table1(ctx: Context) -> Section:
     figs.append(ctx.save(fig, "table1_q8_rope"))
     fitted = ", ".join(f"`{n}` = {g(PARAMETERS[n].value)} {PARAMETERS[n].unit}" for n in FITTED if n in PARAMETERS)
     unmet = [k for k, t in targets.items() if not t["met"]]
+    edge = [k for k, t in targets.items() if t["met"] and abs(t["error"]) > t["tolerance"] - 0.01]
+    edge_note = ("; at the edge of their tolerance (within 1 point of it): " + "; ".join(
+        f"{k} ({pct(targets[k]['error'])} against {100 * targets[k]['tolerance']:.0f} %)" for k in edge)) if edge else ""
     lo, hi = SPEED_RANGE
     md = f"""### 1.1 The paper's Table 1, computed as the paper computed it
 
@@ -243,7 +211,9 @@ load lying on the ground: {g(runs['I']['q[13]'][0], 4)} m in case I (loaded tip)
 {g(runs['II']['q[13]'][0], 4)} m in case II (unloaded tip; `paper_rope_length`). The winch starts as a velocity step
 (`hoist.max_accel` 100 m/s2, `drive.time_constant` 5 ms: the hoist speed is reached in
 about 25 ms (to 1 %), a step against the 0.9 Hz bearing and 3.8 Hz boom modes) and runs on for
-the {PAPER_DURATION:g} s simulated. 3 t at slew 0, boom {g(runs['I']['q[15]'][0], 3)} m at
+the {PAPER_DURATION:g} s simulated. 3 t at the paper's slew 0, which is the model's
+slew {math.degrees(PAPER_SLEW):g} deg: the boom over the right side of the carrier, over S1 and S3
+(section "The paper's slew 0 and support numbering" decides it), boom {g(runs['I']['q[15]'][0], 3)} m at
 {g(math.degrees(runs['I']['q[12]'][0]), 3)} deg (`truck_crane.scenarios.paper_case`, files
 `scenarios/paper_case1.toml`, `paper_case2.toml`).
 
@@ -261,12 +231,13 @@ the {PAPER_DURATION:g} s simulated. 3 t at slew 0, boom {g(runs['I']['q[15]'][0]
 the four case I numbers q8 max, q8 min, q14 max, q14 min, with three unknowns —
 {fitted} (`boom.EI_horizontal` follows as twice EI_v) and the paper run's hoist speed,
 which the paper does not state: fitted {g(PAPER_HOIST_SPEED, 3)} m/s, inside the
-range {lo:g}-{hi:g} m/s the fit was allowed. That is a fast hook speed for four falls;
-with a rigid rope the step's impulse m v is what excites the boom, so the fitted
-speed stands for how abrupt the paper's assumed start was rather than for a real
-winch. **Predicted** (not fitted, not retuned): all of case II, all of q7, and the
-ratios. Paper values are typed in from the paper; model values are computed by this
-run.
+range {lo:g}-{hi:g} m/s the fit was allowed. All three are **effective values of the
+paper's idealization**, fitted together with its start: the step puts several times
+the hook load into the rigid rope at t = 0; section "What the calibration fitted" shows
+that rope force, the same fit with a physically bounded start, and what the
+stiffnesses stand for. **Predicted** (not fitted, not retuned): all of case II, all of
+q7, the supports and the ratios. Paper values are typed in from the paper; model
+values are computed by this run.
 
 {md_table(["coordinate", "case", "", "paper", "model", "model/paper - 1", "role"], rows)}
 
@@ -274,11 +245,11 @@ The targets (case I calibrated within 10 %; case II predicted):
 
 {md_table(["target", "paper", "model", "model/paper - 1", "tolerance", "met", "role"], trows)}
 
-{"All targets are met." if not unmet else "Not met: " + "; ".join(unmet) + ". They are reported as they come out; no parameter was moved to reach them."}
+{"All targets are met" if not unmet else "Not met: " + "; ".join(unmet)}{edge_note}. {"They are" if unmet else "The case II numbers are"} reported as they come out; no parameter was moved to reach them.
 The predicted case II peak q8 comes out {pct(targets['q8 max, case II']['error'])} from the paper's. Its
 first peak is the half period of the 0.9 Hz mode in which the load on the boom and the
 tilting bearing move in series, together with the 3.9 Hz boom mode and the load sway;
-section 2 takes it apart mode by mode. The parameters damp the slow mode at
+section "Paper case II mode by mode" takes it apart. The parameters damp the slow mode at
 {100 * light['zeta_default']:.1f} % of critical (inside the 2-5 % of the modal damping
 table, section "Natural frequencies"). How much case II depends on that damping:
 the whole procedure repeated (calibration on case I, then case II predicted) with the
@@ -295,7 +266,7 @@ The model's case II minimum of q14
 ({g(model['II']['q[14]']['min'], 3)} deg) and its starting value, the unloaded tilt
 ({g(float(np.degrees(runs['II']['q[14]'][0])), 3)} deg), differ from the paper's
 0.01837 deg: the unloaded crane's balance (boom against counterweight) is estimated,
-not calibrated, and case II's own numbers are not used for fitting (section 2 runs the
+not calibrated, and case II's own numbers are not used for fitting (section "Paper case II mode by mode" runs the
 variant balanced to the paper's unloaded tilt).
 
 Slack/tight ratios (case II over case I), as the paper states them:
@@ -308,7 +279,8 @@ The extremes come from the first second after the start: the same runs over 3 s 
 
 ### 1.2 The physical lift beside it
 
-The model's physical lifts (elastic rope, EA = {g(PARAMETERS['hoist.rope_EA'].value)} N per rope, winch
+The model's physical lifts at the paper's slew 0 (`table1_case` with `slew.angle_start` =
+{g(PAPER_SLEW, 4)} rad; elastic rope, EA = {g(PARAMETERS['hoist.rope_EA'].value)} N per rope, winch
 ramped to {HOIST_SPEED} m/s at `hoist.max_accel` from {HOIST_START} s to {HOIST_STOP} s; case I:
 `load.lift_case` 1, load hanging; case II: `load.lift_case` 3, the load standing on
 the ground with a slack rope that the winch takes up), the same quantities:
@@ -320,35 +292,12 @@ force rises over about 0.7 s while the load is still on the ground, slow against
 boom and bearing modes, so the peak rope force is {g(phi_phys, 3)} times the static hook load
 (in line with EN 13001-2's phi2, section "Slack-rope dynamic factor"). In the paper's
 idealization the whole weight acts at once on the unloaded crane and the rigid rope
-passes the velocity step on undiminished: the rigid rope's force peaks at
-{g(phi_paper2, 3)} times the hook load in case II. The paper's factor of about 2 on q8
+passes the velocity step on undiminished: after its first output the rigid rope's force
+peaks at {g(phi_paper2, 3)} times the hook load in case II (at t = 0 the step itself puts
+{g(float(runs['II']['rope.force'][0]) / w_hook, 3)} times the hook load in the rope, case I {g(float(runs['I']['rope.force'][0]) / w_hook, 3)}: section
+"What the calibration fitted"). The paper's factor of about 2 on q8
 belongs to that idealization; a real slack-rope lift at a usual winch speed does not
 reach it (see "Slack-rope dynamic factor" for the speeds at which it would).
-
-### 1.3 q7 and the support asymmetry
-
-The paper's supports respond asymmetrically in case I (q0 min {PAPER_Q0_MIN * 1e3:g} mm, "a minor
-separation", against q1 min {PAPER_Q1_MIN * 1e3:g} mm), and its q7 swings through zero with |min|
-about three times max (+0.00011 / -0.00034 rad). Its text fixes neither the direction of
-slew 0 nor the numbering of S0..S3 (both are in its Fig. 1, not in the text), so each
-reading the text allows was run (paper case I; case II for the supports too); score =
-rms of the relative errors of q0 min, q1 min, q7 max and q7 min in case I:
-
-{md_table(["reading", "q0 min [mm]", "q1 min [mm]", "q7 max [rad]", "q7 min [rad]", "II: q0 min [mm]", "II: q1 min [mm]", "score"], rrows)}
-
-Paper case I: q0 min {PAPER_Q0_MIN * 1e3:g} mm, q1 min {PAPER_Q1_MIN * 1e3:g} mm, q7 {PAPER_TABLE1['q[7]']['I']['max']} / {PAPER_TABLE1['q[7]']['I']['min']} rad.
-Best score: "{best['reading']}". The paper's q0/q1 asymmetry appears in kind where its S1
-is a support on the loaded side: a rear support (q0 stays near lift-off, q1 pressed
-{g(1e3 * readings[4][1]['q1_min'], 2)} mm) or the boom slewed over S1 (q1
-{g(1e3 * readings[2][1]['q1_min'], 2)} mm, but then q0 stays at {g(1e3 * readings[2][1]['q0_min'], 2)} mm). No
-reading reproduces the paper's q7 pattern: the boom over the rear gives q7 an order of
-magnitude below the paper's, the boom to a side gives the paper's order but swings
-symmetrically, not with |min| three times max. The model's q7 comes from the lateral
-asymmetry of the upper structure only: the rigid rope carries no lateral lead-line
-pull, and `hoist.drum_y` keeps the fleet angle within 2 deg. Since the text
-supports none of the readings over the others, the model keeps its own (boom over the
-rear at slew 0, S0/S1 front left/right, as its model description defines) and q7
-stays a prediction, reported as it comes out.
 
 {chr(10).join(figs)}
 """
@@ -428,7 +377,8 @@ load and the structure at once; the elastic rope adds the hook-rope mode, so the
 force overshoots and rings at the rope frequency, and the boom and bearing see that
 ringing (the differences above). With the lead line in the boom plane
 (`hoist.drum_y` = 0, fleet angle within 2 deg over its whole range) neither rope loads
-the boom sideways; q7 is what the lateral asymmetry of the upper structure leaves.
+the boom sideways; q7 comes from the structure's asymmetry about the boom plane (these
+runs are at the paper's slew 0, the boom over the side: section "What drives q7").
 
 Slack rope on the ground (lift cases 2 and 3): a rigid rope cannot go slack, so the
 model refuses `hoist.mode` 0 there and allows it where the load hangs (cases 1 and 4,
