@@ -167,8 +167,8 @@ step fit's: it is the one fit that reproduces the paper's numbers (case I within
 {100 * max(abs(ts[k]['error']) for k in ts if k.endswith('case I')):.1f} %), the paper's own equations prescribe its
 start (every velocity zero at t = 0 with q13(t) running), and the bounded fit's
 stiffnesses lie within {100 * abs(fit['boom.EI_vertical'] / ei_v - 1):.0f} % (EI_v) and
-{100 * abs(fit['bearing.stiffness'] / c14 - 1):.0f} % (c14) of them, so the paper's deflection levels fix the stiffnesses
-whatever the start. The idealized start is not a default: the other scenarios and the
+{100 * abs(fit['bearing.stiffness'] / c14 - 1):.0f} % (c14) of them: the start's idealization moves the stiffnesses
+by that much, the Table 1 ranges by far more. The idealized start is not a default: the other scenarios and the
 FMU keep the winch's `hoist.max_accel` {g(PARAMETERS['hoist.max_accel'].value)} m/s2 and
 `drive.time_constant` {g(PARAMETERS['drive.time_constant'].value)} s. `docs/parameters.md` states this with
 each value.

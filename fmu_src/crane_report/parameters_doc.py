@@ -50,8 +50,8 @@ They were chosen after a second calibration with a physically bounded hoist star
 {BOUNDED_FORCE_MAX:g} x the hook load), which misses the paper's case I by up to {100 * worst:.0f} %
 and whose stiffnesses (EI_v {g(b['boom.EI_vertical'], 3)}, c14 {g(b['bearing.stiffness'], 3)}) lie within
 {100 * abs(b['boom.EI_vertical'] / ei_v - 1):.0f} % and {100 * abs(b['bearing.stiffness'] / c14 - 1):.0f} % of the shipped ones. The defaults keep the step
-fit's: it is the one fit that reproduces the paper's numbers, and its stiffnesses are
-what the paper's deflection levels imply whatever the start. The step itself is not a
+fit's: it is the one fit that reproduces the paper's numbers, and the start's
+idealization moves the stiffnesses by that much only. The step itself is not a
 default: only the `paper_case` scenarios use it; every other run uses the winch's
 `hoist.max_accel` and `drive.time_constant` below (validation.md, "What the calibration
 fitted").
