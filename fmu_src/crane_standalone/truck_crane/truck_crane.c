@@ -130,13 +130,14 @@ static FmuResult initialize(void *model, FmuContext *ctx)
     TruckCrane *m = model;
     double *v = ctx->values;
     char msg[CRANE_SIM_MSG], warning[CRANE_SIM_MSG];
+    /* why as the Python slave writes it: "<exception class>: <message>" */
     m->sim = crane_sim_new(v + m->vr.par0, msg, sizeof msg);
     if (m->sim == NULL) {
-        fmu_why(ctx, "%s", msg);
+        fmu_why(ctx, "%s: %s", strncmp(msg, "parameter ", 10) == 0 ? "ParameterError" : "MemoryError", msg);
         return FMU_ERROR;
     }
     if (crane_sim_initialize(m->sim, ctx->time, msg, sizeof msg, warning, sizeof warning) != 0) {
-        fmu_why(ctx, "%s", msg);
+        fmu_why(ctx, "%s: %s", m->sim->error_class, msg);
         return FMU_ERROR;
     }
     if (warning[0])

@@ -109,6 +109,20 @@ static int build_damping(crane_sim *sim, const double *x, char *msg, size_t n)
     return 0;
 }
 
+/* The Python exception a failed start raises (statics: EquilibriumError, or the
+ * ParameterError of a rope length only the statics can judge; the eigenproblems of
+ * modal damping and sub-step: numpy's LinAlgError), for the FMU's "Class: message". */
+static int start_failed(crane_sim *sim, const char *error_class)
+{
+    sim->error_class = error_class;
+    return 1;
+}
+
+static const char *statics_error(const char *msg)
+{
+    return msg != NULL && strncmp(msg, "parameter ", 10) == 0 ? "ParameterError" : "EquilibriumError";
+}
+
 int crane_sim_initialize(crane_sim *sim, double t0, char *msg, size_t n, char *warning, size_t wn)
 {
     double u0[CRANE_NU], q8;
@@ -119,10 +133,11 @@ int crane_sim_initialize(crane_sim *sim, double t0, char *msg, size_t n, char *w
         set_msg(msg, n, "crane_sim_initialize: no simulator");
         return 1;
     }
+    sim->error_class = "RuntimeError";
     m = &sim->s->m;
     memset(u0, 0, sizeof u0);
     if (crane_initial_state(sim->s, sim->x, u0, msg, n) != 0)
-        return 1;
+        return start_failed(sim, statics_error(msg));
     if (m->hoist_mode == CRANE_KINEMATIC) {     /* the rigid rope starts taut: l_w = q13 */
         sim->x[CRANE_I_LU] = sim->x[13];
         sim->x[CRANE_I_VW] = -sim->x[CRANE_NQ + 13];
@@ -131,13 +146,13 @@ int crane_sim_initialize(crane_sim *sim, double t0, char *msg, size_t n, char *w
     if (lift_case == 4)
         q8 = sim->x[8];
     else if (crane_unloaded_q8(sim->s, &q8, msg, n) != 0)
-        return 1;
+        return start_failed(sim, statics_error(msg));
     m->q8_unloaded = q8;
     if (build_damping(sim, sim->x, msg, n) != 0)
-        return 1;
+        return start_failed(sim, "LinAlgError");
     if (crane_choose_sub_step(sim->s, sim->x, &sim->sub_step, sim->sub_step_cause,
                               sizeof sim->sub_step_cause, msg, n) != 0)
-        return 1;
+        return start_failed(sim, "LinAlgError");
     crane_sub_step_warning(sim->s, sim->sub_step, sim->sub_step_cause, warning, wn);
     if (m->hoist_mode == CRANE_FORCE)
         sim->u[CRANE_IN_hoist_force] = u0[CRANE_IN_hoist_force];

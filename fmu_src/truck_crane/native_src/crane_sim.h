@@ -34,6 +34,7 @@ typedef struct crane_sim {
     int at_stop;
     char stop_event[CRANE_SIM_MSG];    /* the stop that engaged in the last step, "" if none */
     crane_advance_info info;
+    const char *error_class;           /* the Python exception of initialize's failure */
 } crane_sim;
 
 /* A simulator for the parameters par (crane_param_count() values). NULL with the
@@ -41,8 +42,9 @@ typedef struct crane_sim {
 crane_sim *crane_sim_new(const double *par, char *msg, size_t n);
 void crane_sim_free(crane_sim *sim);
 
-/* CraneSimulator.initialize(t0). 0, or 1 with the message. warning: "" or the
- * sub-step's warn_if_tiny text (the FMU logs it). */
+/* CraneSimulator.initialize(t0). 0, or 1 with the message and sim->error_class, the
+ * class of the exception Python raises there. warning: "" or the sub-step's
+ * warn_if_tiny text (the FMU logs it). */
 int crane_sim_initialize(crane_sim *sim, double t0, char *msg, size_t n, char *warning, size_t wn);
 
 /* CraneSimulator.set_inputs */
