@@ -338,7 +338,8 @@ def section_rigid_rope(ctx: Context) -> Section:
     t0 = time.perf_counter()
     runs = table1_runs(ctx)
     d = durations(ctx)["table1"]
-    rigid = ctx.run("table1_case1_rigid", table1_case(1, duration=d, **{"hoist.mode": 0}))
+    rigid = ctx.run("table1_case1_rigid_paper_slew",
+                    table1_case(1, duration=d, **{"hoist.mode": 0, "slew.angle_start": PAPER_SLEW}))
     elastic = runs["I"]
     names = [("q[7]", 1.0, "rad"), ("q[8]", 1.0, "rad"), ("q[14]", math.degrees(1), "deg"),
              ("rope.force", 1e-3, "kN"), ("S0.force", 1e-3, "kN"), ("q[9]", 1.0, "rad")]
@@ -368,7 +369,8 @@ def section_rigid_rope(ctx: Context) -> Section:
     fig_md = ctx.save(fig, "rope_rigid_vs_elastic")
     md = f"""Lift case 1 (tight rope) with the paper's rigid rope (`hoist.mode` 0: q13 follows
 the winch command, the rope force is the constraint reaction) against the elastic rope
-(`hoist.mode` 2, the default: k = n^2 EA / (n l_u + l_dead)), same winch profile.
+(`hoist.mode` 2, the default: k = n^2 EA / (n l_u + l_dead)), same winch profile, both
+at the paper's slew 0 (the boom over the side, as the physical lifts of section 1.2).
 
 {md_table(["output", "rigid max", "elastic max", "elastic/rigid - 1", "rigid ampl.", "elastic ampl."], rows)}
 
