@@ -22,13 +22,17 @@ from __future__ import annotations
 
 import math
 import os
+import textwrap
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["RULE_SOURCE", "chart_rows", "write_chart", "plot_chart", "add_arguments", "main_chart"]
+from . import chart_table
+from .progress import progress
+
+__all__ = ["RULE_SOURCE", "chart_rows", "write_chart", "chart_figure", "plot_chart", "add_arguments", "main_chart"]
 
 RULE_SOURCE = "ASME B30.5 para. 5-1.1.1 (SAE J765): 85 % on outriggers fully extended, 75 % on tyres"
 DEFAULT_PERCENT = {0: 85.0, 1: 75.0}
@@ -72,8 +76,9 @@ def _case(args):
 
 
 def chart_rows(lengths=DEFAULT_LENGTHS, angles=DEFAULT_ANGLES, percent=None, capacity=NOMINAL_CAPACITY,
-               modes=(0, 1), parameters=None, workers=None) -> list[dict]:
-    """One row per (mode, boom length, luffing angle), in that order."""
+               modes=(0, 1), parameters=None, workers=None, bar=None) -> list[dict]:
+    """One row per (mode, boom length, luffing angle), in that order; ``bar`` (tqdm-like,
+    e.g. :func:`crane_cosim.progress.progress`) counts the points done."""
     from truck_crane.parameters import resolve_parameters
 
     percent = {**DEFAULT_PERCENT, **(percent or {})}
@@ -81,10 +86,22 @@ def chart_rows(lengths=DEFAULT_LENGTHS, angles=DEFAULT_ANGLES, percent=None, cap
     resolve_parameters(extra)                     # one-line ParameterError before the pool starts
     jobs = [(m, float(L), float(a), percent[m], capacity, extra) for m in modes for L in lengths for a in angles]
     workers = workers or min(os.cpu_count() or 1, len(jobs))
+    rows = []
     if workers <= 1:
-        return [_case(j) for j in jobs]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_case, jobs))
+        results = map(_case, jobs)
+        pool = None
+    else:
+        pool = ProcessPoolExecutor(max_workers=workers)
+        results = pool.map(_case, jobs)
+    try:
+        for row in results:
+            rows.append(row)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    return rows
 
 
 def write_chart(rows, path) -> Path:
@@ -105,17 +122,34 @@ def rule_text(rows) -> str:
                                                   " (user-set percentages)")
 
 
-def plot_chart(rows, path, capacity=NOMINAL_CAPACITY) -> Path:
+#: said on the chart: what limits it and what does not
+SCOPE_NOTE = ("STABILITY ONLY: boom, rope and hydraulic strength are not modelled. Where the nominal capacity "
+              "governs (open squares, at short radius) the chart shows only that cap, not a structural rating: "
+              "a real chart may allow less there.")
+
+
+def chart_figure(rows, capacity=NOMINAL_CAPACITY):
+    """The chart's figure: one panel per support mode; below them, in a caption row of
+    its own, the legend and the rule (nothing drawn over the curves)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plots import DPI, title
+    from .plots import title
 
     modes = sorted({int(r["support.mode"]) for r in rows})
-    fig, axs = plt.subplots(1, len(modes), figsize=(6.2 * len(modes), 5.2), squeeze=False, sharey=True)
-    for ax, mode in zip(axs[0], modes):
+    width = 6.2 * len(modes)
+    paragraphs = (rule_text(rows) + "; least stable of boom over rear, side and front", SCOPE_NOTE)
+    text = "\n".join(textwrap.fill(p, int(14 * width)) for p in paragraphs)   # 9 pt: ~14 characters an inch
+    n_lengths = len({r["boom.length_start"] for r in rows})
+    caption_height = 0.2 + 0.17 * (max(n_lengths, 2) + text.count("\n") + 1)   # legend rows and text lines [in]
+    fig = plt.figure(figsize=(width, 5.2 + caption_height), layout="constrained")
+    grid = fig.add_gridspec(2, len(modes), height_ratios=(5.2, caption_height))
+    axs = []
+    for k, mode in enumerate(modes):
+        ax = fig.add_subplot(grid[0, k], sharey=axs[0] if axs else None)
+        axs.append(ax)
         for L in sorted({r["boom.length_start"] for r in rows}):
             pts = sorted((r["radius"], r["rated_load"] / 1e3, r["capacity_limited"]) for r in rows
                          if r["support.mode"] == mode and r["boom.length_start"] == L and math.isfinite(r["radius"]))
@@ -123,17 +157,39 @@ def plot_chart(rows, path, capacity=NOMINAL_CAPACITY) -> Path:
                 continue
             x, y, lim = map(np.array, zip(*pts))
             line, = ax.plot(x, y, "o-", ms=4, label=f"boom {L:g} m")
-            ax.plot(x[lim > 0], y[lim > 0], "s", mfc="none", color=line.get_color(), ms=8)
-        ax.axhline(capacity / 1e3, color="0.4", ls="--", lw=1.0,
-                   label=f"nominal capacity {capacity / 1e3:g} t (open squares: it governs)")
+            ax.plot(x[lim > 0], y[lim > 0], "s", mfc="none", color=line.get_color(), ms=8, ls="none",
+                    label="nominal capacity governs (a cap, not a structural rating)")
+        ax.axhline(capacity / 1e3, color="0.4", ls="--", lw=1.0, label=f"nominal capacity {capacity / 1e3:g} t")
         ax.set_title(f"on {MODES[mode]}, 360 deg", fontsize=11)
         ax.set_xlabel("working radius [m]")
+        ax.set_ylim(bottom=0.0, top=1.08 * capacity / 1e3)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    axs[0][0].set_ylabel("rated load (load mass; hook block extra) [t]")
+    axs[0].set_ylabel("rated load (load mass; hook block extra) [t]")
     fig.suptitle(title("Rated load chart", "AD-16"), fontsize=12)
-    fig.text(0.5, -0.01, rule_text(rows) + "\nleast stable of boom over rear, side and front; "
-             "stability only (no structural limits)", ha="center", va="top", fontsize=9)
+    caption = fig.add_subplot(grid[1, :])
+    caption.set_axis_off()
+    handles, labels = [], []
+    for ax in axs:
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            if label not in labels:
+                handles.append(h)
+                labels.append(label)
+    order = sorted(range(len(labels)), key=lambda i: not labels[i].startswith("boom "))   # booms, then the cap
+    legend = caption.legend([handles[i] for i in order], [labels[i] for i in order], loc="upper center", ncol=2,
+                            fontsize=8, frameon=False)
+    for handle in legend.legend_handles:            # the squares' entry in black: it stands for every boom
+        if handle.get_label().startswith("nominal capacity governs"):
+            handle.set_markeredgecolor("black")
+    caption.text(0.5, 0.0, text, ha="center", va="bottom", fontsize=9, transform=caption.transAxes)
+    return fig
+
+
+def plot_chart(rows, path, capacity=NOMINAL_CAPACITY) -> Path:
+    import matplotlib.pyplot as plt
+
+    from .plots import DPI
+
+    fig = chart_figure(rows, capacity)
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     return Path(path)
@@ -152,7 +208,9 @@ def add_arguments(p):
                    help=f"nominal capacity that caps the chart [kg] (default {NOMINAL_CAPACITY:g})")
     p.add_argument("--only", choices=("outriggers", "tyres"), help="one support mode only")
     p.add_argument("--workers", type=int, help="processes (default: cores)")
-    p.add_argument("--out", default="out", help="output folder for chart.csv and chart.png (default: ./out)")
+    p.add_argument("--out", default="out",
+                   help="output folder for chart.csv, chart_table.csv and chart.png (default: ./out)")
+    p.add_argument("--no-progress", action="store_true", help="no progress report")
 
 
 class ChartError(ValueError):
@@ -174,12 +232,14 @@ def main_chart(args) -> int:
             resolve_parameters({"boom.length_start": L})
         except ParameterError as exc:
             raise ChartError(f"--boom-length: {exc}") from None
-    rows = chart_rows(args.boom_length or DEFAULT_LENGTHS, args.luff_deg or DEFAULT_ANGLES,
-                      {0: args.outriggers_percent, 1: args.tyres_percent}, args.capacity, modes,
-                      workers=args.workers)
+    lengths, angles = args.boom_length or DEFAULT_LENGTHS, args.luff_deg or DEFAULT_ANGLES
+    with progress(len(modes) * len(lengths) * len(angles), "chart", "point", not args.no_progress) as bar:
+        rows = chart_rows(lengths, angles, {0: args.outriggers_percent, 1: args.tyres_percent}, args.capacity,
+                          modes, workers=args.workers, bar=bar)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = write_chart(rows, out / "chart.csv")
+    table_path = chart_table.write_table(rows, out / "chart_table.csv", modes)
     png = plot_chart(rows, out / "chart.png", args.capacity)
     print(f"chart: {len(rows)} points in {time.perf_counter() - t0:.1f} s; {rule_text(rows)}; "
           "least stable of boom over rear, side and front")
@@ -192,5 +252,8 @@ def main_chart(args) -> int:
             text += (f"; {far['rated_load'] / 1e3:.2f} t at the largest radius {far['radius']:.1f} m "
                      f"(boom {far['boom.length_start']:g} m)")
         print(text)
-    print(f"wrote {csv_path} and {png}")
+    for mode in modes:
+        for line in chart_table.table_lines(rows, mode, MODES[mode]):
+            print(line)
+    print(f"wrote {csv_path}, {table_path} and {png}")
     return 0
