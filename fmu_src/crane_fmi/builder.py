@@ -4,7 +4,9 @@
 packages as resources and adding ``resources/requirements.txt``, then rewrites
 ``modelDescription.xml`` inside the archive with
 :func:`crane_fmi.model_description.complete_model_description` and puts the C
-shim of :mod:`crane_fmi.shim_build` in front of pythonfmu's binaries.
+shim of :mod:`crane_fmi.shim_build` in front of pythonfmu's binaries. What it does
+because of how pythonfmu 0.7.0 behaves (the slave bootstrap, a module name per build,
+FmuBuilder without side effects, the version check) is :mod:`crane_fmi.pythonfmu_compat`'s.
 """
 from __future__ import annotations
 
@@ -18,9 +20,9 @@ import zipfile
 from pathlib import Path
 from typing import Iterable, Optional, Sequence, Union
 
-from pythonfmu.builder import FmuBuilder
 from pythonfmu.fmi2slave import Fmi2Slave
 
+from . import pythonfmu_compat as compat
 from .model_description import complete_model_description
 from .shim_build import install_shim
 
@@ -90,17 +92,11 @@ def _bytecode(entries: dict) -> dict:
     return out
 
 
-#: File in ``resources/`` naming the build: a second extraction of an FMU with the
-#: same digest reuses the project modules the first one imported (the slaves'
-#: prologue), so a host that extracts the FMU again and again does not keep one copy
-#: of the packages per extraction alive (pythonfmu 0.7.0 never frees a slave class).
-BUNDLE_DIGEST = "resources/bundle_digest.txt"
-
-
-#: File in ``resources/`` with one line ``<package> <SHA-256>`` per bundled package
-#: (crane_fmi/bundle_guard.py: two FMUs may share a package's modules in one process
-#: only where their copies are the same bytes).
-PACKAGE_DIGESTS = "resources/package_digests.txt"
+#: File in ``resources/`` naming the build, and one with a line ``<package> <SHA-256>``
+#: per bundled package: what crane_fmi.pythonfmu_compat.BundleGuard reads to decide
+#: which copy of a package an extraction runs on.
+BUNDLE_DIGEST = f"resources/{compat.BUNDLE_DIGEST_FILE}"
+PACKAGE_DIGESTS = f"resources/{compat.PACKAGE_DIGESTS_FILE}"
 
 
 def _sources(entries: dict, prefix: str):
@@ -131,37 +127,6 @@ def package_digests(entries: dict) -> dict:
     return {top: _digest(entries, _sources(entries, f"resources/{top}/")) for top in tops}
 
 
-def _unique_slave_module(entries: dict, digest: str) -> str:
-    """Rename the slave module to ``<stem>_<digest[:16]>`` (and slavemodule.txt with it).
-
-    pythonfmu 0.7.0 imports the slave module by that name (``PyImport_ImportModule``)
-    and takes the class from the module it gets: a second build of the same FMU in a
-    process would otherwise get the first build's cached module and run its class."""
-    stem = entries["resources/slavemodule.txt"].decode().strip()
-    name = f"{stem}_{digest[:16]}"
-    entries[f"resources/{name}.py"] = entries.pop(f"resources/{stem}.py")
-    entries["resources/slavemodule.txt"] = name.encode()
-    return name
-
-
-def _build_isolated(script: Path, dest_dir: Path, staged) -> Path:
-    """``FmuBuilder.build_FMU`` without side effects on the calling process.
-
-    pythonfmu imports the slave script as a top-level module (its stem) and puts
-    the script's folder first on ``sys.path``, and leaves both behind.  A process
-    that builds an FMU and then loads it (the tests) would then run the source
-    tree's slave instead of the FMU's bundled one: pythonfmu's C wrapper imports
-    the slave module by name and gets the cached module.
-    """
-    path_before, had_module = list(sys.path), script.stem in sys.modules
-    try:
-        return Path(FmuBuilder.build_FMU(script, dest=dest_dir, project_files=staged))
-    finally:
-        sys.path[:] = [p for p in sys.path if p in path_before or p != str(script.parent)]
-        if not had_module:  # imported from the script or from pythonfmu's staging copy
-            sys.modules.pop(script.stem, None)
-
-
 def build_fmu(slave_script: PathLike, dest_dir: PathLike,
               project_files: Optional[Iterable[PathLike]] = None,
               requirements: Sequence[str] = ("numpy", "scipy"),
@@ -173,7 +138,8 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
     slave_script : path
         Python file defining one ``TableSlave``/``Fmi2Slave`` class.  Inside the
         FMU it is the module ``<stem>_<first 16 hex digits of the bundle digest>``,
-        so that each build's slave module is imported as itself.
+        so that each build's slave module is imported as itself, and its
+        ``pythonfmu_compat.BOOTSTRAP_LINE`` is the bootstrap.
     dest_dir : path
         Output directory (created if missing).  The FMU is named after the
         class's ``modelName`` (the class name); an existing file is replaced.
@@ -190,6 +156,7 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
     -------
     pathlib.Path
     """
+    compat.check_version()
     script = Path(slave_script).resolve()
     dest_dir = Path(dest_dir).resolve()
     dest_dir.mkdir(parents=True, exist_ok=True)
@@ -213,14 +180,16 @@ def build_fmu(slave_script: PathLike, dest_dir: PathLike,
         req = staging / "requirements.txt"
         req.write_text("".join(f"{line}\n" for line in requirements))
         staged.append(req)
-        fmu_path = _build_isolated(script, dest_dir, staged)
+        fmu_path = Path(compat.build_isolated(script, dest_dir, staged))
 
     with zipfile.ZipFile(fmu_path) as zf:
         entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
     entries.pop(BUNDLE_DIGEST, None)
+    slave = f"resources/{entries['resources/slavemodule.txt'].decode().strip()}.py"
+    entries[slave] = compat.write_bootstrap(entries[slave].decode()).encode()
     entries[PACKAGE_DIGESTS] = "".join(f"{p} {d}\n" for p, d in package_digests(entries).items()).encode()
     digest = bundle_digest(entries)
-    _unique_slave_module(entries, digest)
+    compat.unique_slave_module(entries, digest)
     entries.update(_bytecode(entries))
     entries[BUNDLE_DIGEST] = digest.encode()
     entries["modelDescription.xml"] = complete_model_description(

@@ -1,29 +1,5 @@
 """pythonfmu slave of the LuffHydraulics FMU (thin adapter over crane_parts.luff_hydraulics)."""
-import importlib.util as _importlib_util
-import os as _os
-import sys as _sys
-
-# Use the packages bundled with *this* FMU (crane_fmi/bundle_guard.py says which and
-# why; it is loaded by its path, since crane_fmi may be another FMU's cached copy).
-# (pythonfmu may re-run this file in a cached module whose __file__ is gone: the
-# C wrapper puts the current resources folder first on sys.path.)
-# Plain statements, no comprehensions: pythonfmu may run this code with separate
-# global and local namespaces, and a comprehension would read an earlier run's globals.
-_HERE = ""
-for _d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__))):
-    if _os.path.isfile(_os.path.join(_d, _os.path.basename(__file__))):
-        _HERE = _d
-        break
-_GUARD_FILE = _os.path.join(_HERE, "crane_fmi", "bundle_guard.py")  # in an FMU's resources/
-if not _os.path.isfile(_GUARD_FILE):                                  # in the source tree
-    _GUARD_FILE = _os.path.join(_os.path.dirname(_HERE), "bundle_guard.py")
-_GUARD = None
-if _os.path.isfile(_GUARD_FILE):
-    _spec = _importlib_util.spec_from_file_location("_crane_bundle_guard", _GUARD_FILE)
-    _guard_module = _importlib_util.module_from_spec(_spec)
-    _spec.loader.exec_module(_guard_module)
-    _GUARD = _guard_module.BundleGuard(_HERE)
-    _GUARD.drop_foreign_modules()
+from crane_fmi.pythonfmu_compat import SOURCE_TREE as _fmu  # in an FMU: SLAVE_BOOTSTRAP
 
 import numpy as np
 from crane_fmi.slave_base import TableSlave   # first: it imports pythonfmu without its builder
@@ -33,20 +9,15 @@ from crane_fmi.tables.luff_hydraulics import PARAMETERS, TABLE
 from crane_parts.luff_hydraulics import LuffHydraulics as LuffHydraulicsModel
 from crane_parts.luff_hydraulics import LuffHydraulicsParameters
 
-_FOREIGN = (_GUARD.check(("crane_fmi.slave_base", "crane_parts.luff_hydraulics")) if _GUARD is not None
-            else f"crane_fmi/bundle_guard.py is not bundled in this FMU ({_HERE})")
+_FOREIGN = _fmu.check(("crane_fmi.slave_base", "crane_parts.luff_hydraulics"))
 
 
-# in an FMU, one class per build, however often pythonfmu runs this file (bundle_guard.py)
-_METACLASS = _guard_module.ReusedSlaveClass if _GUARD is not None and _GUARD.in_fmu else type
-
-
-class LuffHydraulics(TableSlave, Fmi2Slave, metaclass=_METACLASS):
+class LuffHydraulics(TableSlave, Fmi2Slave, metaclass=_fmu.metaclass):
     """Luffing cylinder with proportional 4/3 valve, chamber pressure dynamics and load holding."""
 
     variable_table = TABLE
     bundle_problem = _FOREIGN
-    bundle_guard = _GUARD
+    bundle_guard = _fmu.guard
     default_experiment_values = (0.0, 10.0, 1e-3)
 
     def initialize_model(self, parameters):

@@ -1,29 +1,5 @@
 """pythonfmu slave of the TruckCrane FMU (thin adapter over truck_crane.simulator.CraneSimulator)."""
-import importlib.util as _importlib_util
-import os as _os
-import sys as _sys
-
-# Use the packages bundled with *this* FMU (crane_fmi/bundle_guard.py says which and
-# why; it is loaded by its path, since crane_fmi may be another FMU's cached copy).
-# (pythonfmu may re-run this file in a cached module whose __file__ is gone: the
-# C wrapper puts the current resources folder first on sys.path.)
-# Plain statements, no comprehensions: pythonfmu may run this code with separate
-# global and local namespaces, and a comprehension would read an earlier run's globals.
-_HERE = ""
-for _d in (_sys.path[0], _os.path.dirname(_os.path.abspath(__file__))):
-    if _os.path.isfile(_os.path.join(_d, _os.path.basename(__file__))):
-        _HERE = _d
-        break
-_GUARD_FILE = _os.path.join(_HERE, "crane_fmi", "bundle_guard.py")  # in an FMU's resources/
-if not _os.path.isfile(_GUARD_FILE):                                  # in the source tree
-    _GUARD_FILE = _os.path.join(_os.path.dirname(_HERE), "bundle_guard.py")
-_GUARD = None
-if _os.path.isfile(_GUARD_FILE):
-    _spec = _importlib_util.spec_from_file_location("_crane_bundle_guard", _GUARD_FILE)
-    _guard_module = _importlib_util.module_from_spec(_spec)
-    _spec.loader.exec_module(_guard_module)
-    _GUARD = _guard_module.BundleGuard(_HERE)
-    _GUARD.drop_foreign_modules()
+from crane_fmi.pythonfmu_compat import SOURCE_TREE as _fmu  # in an FMU: SLAVE_BOOTSTRAP
 
 from crane_fmi.slave_base import TableSlave   # first: it imports pythonfmu without its builder
 from pythonfmu.enums import Fmi2Status
@@ -35,8 +11,7 @@ from truck_crane.parameters import ParameterError, resolve_parameters
 from truck_crane.signals import INPUT_INDEX
 from truck_crane.simulator import CraneSimulator
 
-_FOREIGN = (_GUARD.check(("crane_fmi.slave_base", "truck_crane.simulator")) if _GUARD is not None
-            else f"crane_fmi/bundle_guard.py is not bundled in this FMU ({_HERE})")
+_FOREIGN = _fmu.check(("crane_fmi.slave_base", "truck_crane.simulator"))
 
 
 #: outputs q[11], q[12], q[13], q[15] and the start parameters of those drive coordinates
@@ -45,16 +20,12 @@ _START_PARAMETERS = [TABLE.value_reference(n) for n in ("slew.angle_start", "luf
                                                         "hoist.rope_length_start", "boom.length_start")]
 
 
-# in an FMU, one class per build, however often pythonfmu runs this file (bundle_guard.py)
-_METACLASS = _guard_module.ReusedSlaveClass if _GUARD is not None and _GUARD.in_fmu else type
-
-
-class TruckCrane(TableSlave, Fmi2Slave, metaclass=_METACLASS):
+class TruckCrane(TableSlave, Fmi2Slave, metaclass=_fmu.metaclass):
     """18-coordinate truck-crane dynamics (Mijailovic), AD-16 parameters, drives, rope, supports."""
 
     variable_table = TABLE
     bundle_problem = _FOREIGN
-    bundle_guard = _GUARD
+    bundle_guard = _fmu.guard
     default_experiment_values = DEFAULT_EXPERIMENT
 
     # __init__ stays the mixin's (cheap: pythonfmu instantiates the class at build
