@@ -23,23 +23,19 @@ def _import_host_packages():
             if ".derivation" in m.name or m.name.endswith("__main__"):
                 continue                       # sympy-heavy / command entry points
             importlib.import_module(m.name)
-    return {k: m for k, m in sys.modules.items() if k.split(".")[0] in PROJECT_PACKAGES}
 
 
-HOST_MODULES = _import_host_packages()
-HOST_PATH = list(sys.path)
+_import_host_packages()
+from crane_fmi.pythonfmu_compat import HostModules  # noqa: E402
 
-
-def _restore_host_modules():
-    for k in [k for k in sys.modules if k.split(".")[0] in PROJECT_PACKAGES]:
-        del sys.modules[k]
-    sys.modules.update(HOST_MODULES)
-    sys.path[:] = HOST_PATH
+#: this process's own project modules and sys.path (a pythonfmu 0.7.0 workaround:
+#: crane_fmi.pythonfmu_compat.HostModules says which behaviour it answers)
+HOST = HostModules(PROJECT_PACKAGES, path=True)
 
 
 @pytest.fixture(autouse=True)
 def _host_modules_restored():
     """Each test starts and ends with this process's own project modules."""
-    _restore_host_modules()
+    HOST.restore()
     yield
-    _restore_host_modules()
+    HOST.restore()

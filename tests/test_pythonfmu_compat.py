@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from crane_cosim import build as cosim_build
+from crane_cosim import console, fmu_run
 from crane_fmi import pythonfmu_compat as compat
 from crane_fmi.builder import FMU_SRC, build_fmu
 
@@ -88,6 +89,11 @@ def test_another_pythonfmu_version_is_refused_before_anything_is_built(tmp_path,
     with pytest.raises(compat.UnsupportedPythonfmu, match=r"pythonfmu 0\.6\.9 is installed"):
         build_fmu(SLAVES[0], tmp_path / "dist", quiet=True)
     assert not (tmp_path / "dist").exists()
+
+
+def test_the_host_side_workarounds_are_the_compat_module_s():
+    assert fmu_run.project_modules_kept is compat.project_modules_kept
+    assert console.exit_process is compat.exit_process
 
 
 def test_host_modules_are_put_back_with_sys_path():

@@ -2,24 +2,13 @@
 
 - A Ctrl-C while the (heavy) imports run ends with one line and exit status 130, as
   it does during a run.
-- The process ends with ``os._exit`` after Python's own exit handlers: pythonfmu
-  0.7.0's library destructor (``finalizePythonInterpreter``) reads memory that the
-  C++ static destructors already freed, which aborts some processes at exit
-  ("corrupted double-linked list") after a run that succeeded.
+- The process ends with ``os._exit`` after Python's own exit handlers
+  (:func:`crane_fmi.pythonfmu_compat.exit_process` says which pythonfmu 0.7.0
+  behaviour that answers).
 """
-import atexit
-import os
 import sys
 
-
-def _finish(status: int) -> None:
-    atexit._run_exitfuncs()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass
-    os._exit(status)
+from crane_fmi.pythonfmu_compat import exit_process
 
 
 def run() -> int:
@@ -43,4 +32,4 @@ def main() -> None:
         status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
         if exc.code is not None and not isinstance(exc.code, int):
             print(exc.code, file=sys.stderr)
-    _finish(int(status or 0))
+    exit_process(int(status or 0))

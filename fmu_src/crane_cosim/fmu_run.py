@@ -13,14 +13,13 @@ released with ``fmi2FreeInstance`` only.
 from __future__ import annotations
 
 import atexit
-import contextlib
 import math
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from crane_fmi import pythonfmu_compat
 from truck_crane.api import result_dtype
 from truck_crane.parameters import PARAMETERS, resolve_parameters
 from truck_crane.signals import INPUTS, OUTPUTS
@@ -34,9 +33,6 @@ PACKAGES_DIR = Path(__file__).resolve().parents[1]   # fmu_src/ or site-packages
 SOURCE_DIRS = (PACKAGES_DIR / "truck_crane", PACKAGES_DIR / "crane_fmi")
 SOURCE_SUFFIXES = {".py", ".toml", ".c", ".h", ".json"}
 OUT_NAMES = [s.name for s in OUTPUTS]
-
-
-PROJECT_PACKAGES = ("truck_crane", "crane_fmi", "crane_parts")
 
 
 class FmuRunError(RuntimeError):
@@ -57,22 +53,9 @@ def check_reached_stop(times, stop_time, messages=(), what="the FMU") -> None:
     raise FmuRunError(f"{what} stopped at t = {last:g} s of {stop_time:g} s: {cause}")
 
 
-@contextlib.contextmanager
-def project_modules_kept():
-    """Undo what loading or building a pythonfmu FMU does to ``sys.modules``.
-
-    The slave module replaces this process's truck_crane / crane_fmi modules by the
-    FMU's bundled copies (in a temporary folder that is deleted later); afterwards
-    the host's own modules are put back, so later imports still work.  The slave
-    keeps its references to its copies.
-    """
-    saved = {k: m for k, m in sys.modules.items() if k.split(".")[0] in PROJECT_PACKAGES}
-    try:
-        yield
-    finally:
-        for k in [k for k in sys.modules if k.split(".")[0] in PROJECT_PACKAGES]:
-            del sys.modules[k]
-        sys.modules.update(saved)
+# Undo what loading or building a pythonfmu FMU does to sys.modules (a pythonfmu 0.7.0
+# workaround: crane_fmi.pythonfmu_compat says which behaviour it answers).
+project_modules_kept = pythonfmu_compat.project_modules_kept
 
 
 def default_fmu_path() -> Path:
