@@ -198,7 +198,7 @@ def section_table1(ctx: Context) -> Section:
     unmet = [k for k, t in targets.items() if not t["met"]]
     edge = [k for k, t in targets.items() if t["met"] and abs(t["error"]) > t["tolerance"] - 0.01]
     edge_note = ("; at the edge of their tolerance (within 1 point of it): " + "; ".join(
-        f"{k} ({pct(targets[k]['error'])} against {100 * targets[k]['tolerance']:.0f} %)" for k in edge)) if edge else ""
+        f"{k} ({100 * targets[k]['error']:+.2f} % against {100 * targets[k]['tolerance']:.0f} %)" for k in edge)) if edge else ""
     lo, hi = SPEED_RANGE
     md = f"""### 1.1 The paper's Table 1, computed as the paper computed it
 
