@@ -37,9 +37,7 @@ import itertools
 import logging
 import math
 import os
-import signal
 import sys
-import threading
 import time
 import tomllib
 from pathlib import Path
@@ -265,36 +263,19 @@ def _run_dask(cases, rows, fmu_path, scheduler, n_workers, bar, lift_duration, h
 
     cluster = None
     if scheduler is None:
-        # SIGINT is blocked while the cluster starts: the workers inherit the blocked mask
-        # (a terminal's Ctrl-C never reaches them: this process ends between cases and
-        # closes the cluster), and a Ctrl-C here stays pending until the start is over,
-        # when the deferred-interrupt handler takes it (ignoring it instead lost it)
-        in_main = threading.current_thread() is threading.main_thread()
-        mask = in_main and hasattr(signal, "pthread_sigmask")
-        if mask:
-            # started first: its start unblocks SIGINT in the calling thread again
-            from multiprocessing import resource_tracker
-            resource_tracker.ensure_running()
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        elif in_main:                   # no signal masks (Windows): ignored, as before
-            handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
         # workers stopped while they run a case log tracebacks of it: errors only
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
         try:
-            # no dashboard; the scheduler's HTTP server (health routes) on a free port: on
-            # its default 8787, taken by any other dask scheduler, it warns on stderr
-            cluster = LocalCluster(n_workers=n_workers or os.cpu_count(), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
-                                   scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+            with interrupt.held():      # the workers inherit SIGINT blocked
+                # no dashboard; the scheduler's HTTP server (health routes) on a free port: on
+                # its default 8787, taken by any other dask scheduler, it warns on stderr
+                cluster = LocalCluster(n_workers=n_workers or os.cpu_count(), threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
         except Exception:
             if interrupt.pending:       # a worker stopped by the same Ctrl-C
                 raise KeyboardInterrupt from None
             raise
-        finally:
-            if mask:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})   # a pending one lands now
-            elif in_main:
-                signal.signal(signal.SIGINT, handler)
         if interrupt.pending:           # Ctrl-C during the start: no case was run
             logging.getLogger("distributed").setLevel(logging.CRITICAL)
             cluster.close(timeout=10)
