@@ -43,9 +43,9 @@ def test_fallback_is_scipy_and_is_logged(monkeypatch, caplog):
 
 
 def test_near_the_tipping_load_the_standing_equilibrium_is_taken():
-    """Slewed to 1.5 rad, 10.32 t stands (S0 and S2 pressed by about 0.007 mm; 10.33 t
-    lifts them, with the calibrated EI_v 6.56e7 N m2, c14 2.32e7 N m/rad); a second equilibrium balanced on S1 and S3 exists there too, in which
+    """Slewed to 1.5 rad, 10.31 t stands (S0 and S2 pressed by about 0.009 mm; 10.32 t
+    lifts them, with the calibrated EI_v 6.65e7 N m2, c14 2.29e7 N m/rad); a second equilibrium balanced on S1 and S3 exists there too, in which
     Newton's first full step lands from the even start."""
-    _, x, _ = static_state({"slew.angle_start": 1.5, "load.mass": 10320.0})
+    _, x, _ = static_state({"slew.angle_start": 1.5, "load.mass": 10310.0})
     assert np.all(x[:4] > 0.0), x[:4]
     assert not any(x[a] <= 0 and x[b] <= 0 for a, b in SIDES)
