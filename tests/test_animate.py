@@ -1,8 +1,12 @@
-"""truck-crane animate: frames drawn from the result's own coordinates; a GIF with them."""
+"""truck-crane animate: frames drawn from the result's own coordinates; a GIF with them;
+titled by the scenario, the side view in the boom plane, a colour legend, short lift-offs held."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 from PIL import Image
 
+from crane_cosim import animate as animate_module
 from crane_cosim.animate import frame_geometry
 from crane_cosim.cli import main
 from crane_cosim.results_csv import read_csv
@@ -78,3 +82,73 @@ def test_animate_needs_coordinates(tmp_path, capsys):
     assert main(["animate", str(tmp_path / "x.csv")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "q[0]" in err[0]
+
+
+# ---- what the animation shows: the scenario's name, the boom plane, colours, short lift-offs
+@pytest.fixture(scope="module")
+def shipped_runs():
+    from crane_cosim.scenario_files import load_scenario
+    from truck_crane.api import run_scenario
+
+    root = Path(__file__).resolve().parent.parent / "scenarios"
+    out = {}
+    for name in ("slew_90", "overload_liftoff"):
+        scenario = load_scenario(root / f"{name}.toml")
+        out[name] = scenario, run_scenario(scenario)
+    return out
+
+
+def _frames(shipped_runs, name, fps):
+    import matplotlib.pyplot as plt
+
+    scenario, result = shipped_runs[name]
+    return animate_module._Frames(plt, result, CraneModel(scenario.parameters), fps, 1.0, 1.0, name)
+
+
+def test_the_title_is_the_scenarios_name_and_progress_goes_to_a_log(short_csv, tmp_path, monkeypatch, capsys):
+    from crane_cosim import progress as progress_module
+    seen = {}
+    monkeypatch.setattr(animate_module, "animate", lambda *a, **k: seen.update(k) or [tmp_path / "x.gif"])
+    assert main(["animate", str(short_csv), "--scenario", "table1_case3", "--no-mp4"]) == 0
+    assert seen["title"] == "table1_case3" and seen["show_progress"]
+    monkeypatch.undo()
+    real = progress_module.progress
+    monkeypatch.setattr(progress_module, "progress", lambda *a, **k: real(*a, **dict(k, delay=0.0)))
+    assert main(["animate", str(short_csv), "--out", str(tmp_path / "a.gif"), "--fps", "4", "--no-mp4"]) == 0
+    assert capsys.readouterr().err.splitlines()[-1] == "animate: 100 % (7 of 7 frames)"
+
+
+def test_the_side_view_follows_the_boom_plane(shipped_runs):
+    """Slewed 90 deg the boom was seen end-on in a fixed x-z view: in its own plane it shows its length."""
+    import matplotlib.pyplot as plt
+
+    frames = _frames(shipped_runs, "slew_90", 1.0)
+    last = len(frames.rows) - 1
+    frames.draw(last)
+    along = np.asarray(frames.s_boom.get_xdata())
+    tip, foot = frames.geo[last]["boom"][-1], frames.geo[last]["boom"][0]
+    assert abs(tip[0] - foot[0]) < 0.3                      # in x the slewed boom is almost a point ...
+    assert np.ptp(along) == pytest.approx(np.hypot(*(tip[:2] - foot[:2])), rel=1e-9)   # ... here its reach
+    assert np.ptp(along) > 5.0 and "boom plane" in frames.side.get_title()
+    labels = [t.get_text() for t in frames.fig.legends[0].get_texts()]
+    assert {"boom (deflected)", "rope", "load", "support on the ground", "support lifted (held 0.5 s)"} <= set(labels)
+    plt.close(frames.fig)
+
+
+@pytest.mark.parametrize("fps", [3.0, 10.0])
+def test_a_short_lift_off_stays_red_for_half_a_second_of_video(shipped_runs, fps):
+    """overload_liftoff lifts the front supports for 0.13 s in all (3.51 .. 3.77 s)."""
+    import matplotlib.pyplot as plt
+
+    _, result = shipped_runs["overload_liftoff"]
+    lifted_rows = int(sum(result["S0.lifted"] > 0.5))
+    assert 5 <= lifted_rows <= 30                            # a short lift-off, a few output rows
+    frames = _frames(shipped_runs, "overload_liftoff", fps)
+    red = []
+    for j in range(len(frames.rows)):
+        frames.draw(j)
+        red.append([str(c) for c in frames.t_pads.get_facecolor()[:, :3].round(3).tolist()])
+    red_frames = [j for j, colours in enumerate(red) if colours[0] == str([1.0, 0.0, 0.0])]
+    assert len(red_frames) >= 0.5 * fps, red_frames           # at least half a second of video
+    assert red_frames == list(range(red_frames[0], red_frames[-1] + 1))      # one stretch
+    plt.close(frames.fig)

@@ -76,8 +76,161 @@ def _frames(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
     return np.unique(np.clip(np.searchsorted(t, times), 0, len(t) - 1))
 
 
+def lifted_shown(lifted: np.ndarray, rows: np.ndarray, hold: int) -> np.ndarray:
+    """(frames, 4): support i drawn as lifted in frame j.
+
+    A support counts as lifted in a frame if it was lifted at any row since the frame
+    before (a short lift-off between two frames is not skipped), and stays drawn so for
+    ``hold`` frames after (half a second of video, however short the lift-off).
+    """
+    seen = np.zeros((len(rows), lifted.shape[1]), bool)
+    previous = -1
+    for j, k in enumerate(rows):
+        seen[j] = lifted[previous + 1:k + 1].any(axis=0) if k > previous else lifted[k]
+        previous = k
+    shown = seen.copy()
+    for lag in range(1, max(hold, 1)):
+        shown[lag:] |= seen[:-lag]
+    return shown
+
+
+def boom_direction(geometry: dict) -> np.ndarray:
+    """Unit horizontal vector from the boom foot towards its tip: the side view's axis."""
+    d = geometry["boom"][-1, :2] - geometry["boom"][0, :2]
+    n = float(np.hypot(*d))
+    return d / n if n > 1e-9 else np.array([1.0, 0.0])
+
+
+def _along(points, origin, u):
+    """(distance along ``u`` from ``origin``, height) of ``points`` (..., 3)."""
+    p = np.asarray(points, float)
+    return (p[..., :2] - origin) @ u, p[..., 2]
+
+
+#: what the colours stand for: (label, line style keywords) of the legend
+LEGEND = (("chassis and outriggers", {"color": "0.25", "lw": 3}), ("stand, counterweight", {"color": "0.45", "lw": 3}),
+          ("boom (deflected)", {"color": "orange", "lw": 3}), ("rope", {"color": "k", "lw": 0.8}),
+          ("load", {"color": "tab:blue", "marker": "s", "ls": "none", "ms": 8}),
+          ("support on the ground", {"color": "tab:green", "marker": "o", "ls": "none", "ms": 8}),
+          ("support lifted (held 0.5 s)", {"color": "red", "marker": "o", "ls": "none", "ms": 8}))
+
+
+def _lifted(result, q) -> np.ndarray:
+    if all(f"S{i}.lifted" in result.dtype.names for i in range(4)):
+        return np.column_stack([result[f"S{i}.lifted"] > 0.5 for i in range(4)])
+    return q[:, :4] <= 0.0
+
+
+class _Frames:
+    """The figure and the per-frame drawing of an animation."""
+
+    def __init__(self, plt, result, model, fps, speed, exaggerate, title):
+        from .plots import title as plot_title
+
+        need = [f"q[{i}]" for i in range(18)]
+        t = result["time"]
+        self.t = t
+        q = np.column_stack([result[n] for n in need])
+        self.forces = (np.column_stack([result[f"S{i}.force"] for i in range(4)]) / 1e3
+                       if all(f"S{i}.force" in result.dtype.names for i in range(4)) else None)
+        self.rows = _frames(t, fps, speed)
+        self.geo = [frame_geometry(model, q[k], exaggerate) for k in self.rows]
+        self.lifted = lifted_shown(_lifted(result, q), self.rows, math.ceil(0.5 * fps))
+        self.origin = self.geo[0]["turntable"][:2]
+        self.dirs = [boom_direction(g) for g in self.geo]
+        scale = ("true scale" if exaggerate == 1.0 else
+                 f"structure deformations x {exaggerate:g}, load at its true position")
+        self.heading = f"{plot_title('Crane motion', title)}   ({scale})"
+        self._figure(plt)
+
+    def _figure(self, plt):
+        every = np.vstack([np.vstack([g["pads"], g["boom"], g["load"], g["counterweight"]]) for g in self.geo])
+        lo, hi = every.min(axis=0) - 1.0, every.max(axis=0) + 1.0
+        side_s = np.concatenate([_along(np.vstack([g["pads"], g["chassis"], g["boom"], g["load"], g["counterweight"]]),
+                                        self.origin, u)[0] for g, u in zip(self.geo, self.dirs)])
+        fig, (side, top, bars) = plt.subplots(1, 3, figsize=(13, 6.2), width_ratios=(4.2, 3.3, 1.2),
+                                              layout="constrained")
+        self.fig, self.side, self.bars = fig, side, bars
+        fig.suptitle(self.heading, fontsize=12)
+        side.set(xlim=(side_s.min() - 1.0, side_s.max() + 1.0), ylim=(min(lo[2], -0.5), hi[2]), aspect="equal",
+                 xlabel="along the boom from the slewing axis [m]", ylabel="z [m]")
+        top.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), aspect="equal", xlabel="x [m] (forward)",
+                ylabel="y [m] (left)", title="top view")
+        for ax in (side, top):
+            ax.grid(True, alpha=0.3)
+        side.axhline(0.0, color="saddlebrown", lw=1.5)
+        style = dict(LEGEND)
+        (self.s_chassis,) = side.plot([], [], **style["chassis and outriggers"])
+        (self.s_legs,) = side.plot([], [], color="0.25", lw=2)
+        (self.s_stand,) = side.plot([], [], **style["stand, counterweight"])
+        (self.s_boom,) = side.plot([], [], marker="o", ms=2, **style["boom (deflected)"])
+        (self.s_rope,) = side.plot([], [], **style["rope"])
+        (self.s_load,) = side.plot([], [], "s", color="tab:blue", ms=10)
+        (self.s_cw,) = side.plot([], [], "s", color="0.4", ms=12)
+        self.s_pads = side.scatter([], [], s=40, c="tab:green", zorder=3)
+        (self.t_chassis,) = top.plot([], [], color="0.25", lw=2)
+        (self.t_boom,) = top.plot([], [], color="orange", lw=3)
+        (self.t_rope,) = top.plot([], [], color="k", lw=0.8)
+        (self.t_load,) = top.plot([], [], "s", color="tab:blue", ms=10)
+        pads0 = self.geo[0]["pads"]
+        self.t_pads = top.scatter(pads0[:, 0], pads0[:, 1], s=80, c="tab:green", zorder=3)
+        for i, (x, y) in enumerate(pads0[:, :2]):
+            top.annotate(f"S{i}", (x, y), xytext=(6, 6), textcoords="offset points", fontsize=8)
+        self.bar_artists = None
+        if self.forces is not None:
+            self.bar_artists = bars.bar(range(4), self.forces[0], color="tab:green")
+            bars.set(xticks=range(4), xticklabels=[f"S{i}" for i in range(4)], ylim=(0, 1.1 * self.forces.max()),
+                     ylabel="support load [kN]", title="support loads")
+            bars.plot(range(4), self.forces[0], "_", color="k", ms=18, mew=1.5, label="t = 0")
+            bars.grid(True, axis="y", alpha=0.3)
+        else:
+            bars.set_axis_off()
+        handles = [plt.Line2D([], [], **kw) for _, kw in LEGEND]
+        if self.forces is not None:
+            handles.append(plt.Line2D([], [], color="k", marker="_", ls="none", ms=12, mew=1.5))
+        labels = [label for label, _ in LEGEND] + (["support load at t = 0"] if self.forces is not None else [])
+        fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+        self.draw(0)
+        fig.canvas.draw()
+        fig.set_layout_engine("none")           # the layout of frame 0 for every frame: no jitter
+
+    def draw(self, j):
+        g, k, u = self.geo[j], self.rows[j], self.dirs[j]
+        c = g["chassis"]
+        ring = c[[0, 1, 3, 2, 0]]
+        along = lambda p: _along(p, self.origin, u)     # noqa: E731
+        self.s_chassis.set_data(*along(ring))
+        legs = np.full((12, 3), np.nan)
+        legs[0::3], legs[1::3] = g["pads"], c
+        self.s_legs.set_data(*along(legs))
+        self.s_pads.set_offsets(np.column_stack(along(g["pads"])))
+        self.s_stand.set_data(*along(np.vstack([g["counterweight"], g["turntable"], g["boom"][0]])))
+        self.s_boom.set_data(*along(g["boom"]))
+        self.s_rope.set_data(*along(np.vstack([g["tip"], g["load"]])))
+        self.s_load.set_data(*[[v] for v in along(g["load"])])
+        self.s_cw.set_data(*[[v] for v in along(g["counterweight"])])
+        slew = math.degrees(math.atan2(u[1], u[0]))
+        self.side.set_title(f"side view in the boom plane (at {slew:+.0f} deg from x)")
+        self.t_chassis.set_data(ring[:, 0], ring[:, 1])
+        self.t_boom.set_data(g["boom"][:, 0], g["boom"][:, 1])
+        self.t_rope.set_data([g["tip"][0], g["load"][0]], [g["tip"][1], g["load"][1]])
+        self.t_load.set_data([g["load"][0]], [g["load"][1]])
+        lifted = self.lifted[j]
+        colours = ["red" if x else "tab:green" for x in lifted]
+        self.t_pads.set_color(colours)
+        self.s_pads.set_color(colours)
+        names = ", ".join(f"S{i}" for i in range(4) if lifted[i])
+        self.fig.suptitle(f"{self.heading}   t = {self.t[k]:5.2f} s", fontsize=12)
+        self.bars.set_xlabel(f"{names} lifted" if names else "none lifted",
+                             color="red" if names else "black")
+        if self.bar_artists is not None:
+            for i, b in enumerate(self.bar_artists):
+                b.set_height(self.forces[k, i])
+                b.set_color(colours[i])
+
+
 def animate(result: np.ndarray, out_path, parameters=None, fps: float = 10.0, speed: float = 1.0,
-            exaggerate: float = 1.0, title: str = "", mp4: bool = True) -> list[Path]:
+            exaggerate: float = 1.0, title: str = "", mp4: bool = True, show_progress: bool = False) -> list[Path]:
     """Write the animation to ``out_path`` (.gif) and, where ffmpeg exists, beside it as .mp4."""
     import matplotlib
 
@@ -87,103 +240,28 @@ def animate(result: np.ndarray, out_path, parameters=None, fps: float = 10.0, sp
 
     from truck_crane.model import CraneModel
 
-    from .plots import title as plot_title
+    from .progress import progress
 
-    need = [f"q[{i}]" for i in range(18)]
-    missing = [n for n in need if n not in result.dtype.names]
+    missing = [f"q[{i}]" for i in range(18) if f"q[{i}]" not in result.dtype.names]
     if missing:
         raise ValueError(f"the result has no {missing[0]} (animate needs q[0]..q[17])")
-    model = CraneModel(dict(parameters or {}))
-    t = result["time"]
-    q = np.column_stack([result[n] for n in need])
-    forces = (np.column_stack([result[f"S{i}.force"] for i in range(4)]) / 1e3
-              if all(f"S{i}.force" in result.dtype.names for i in range(4)) else None)
-    rows = _frames(t, fps, speed)
-    geo = [frame_geometry(model, q[k], exaggerate) for k in rows]
-
-    every = np.vstack([np.vstack([g["pads"], g["boom"], g["load"], g["counterweight"]]) for g in geo])
-    lo, hi = every.min(axis=0) - 1.0, every.max(axis=0) + 1.0
-    fig = plt.figure(figsize=(12, 5.6))
-    side = fig.add_axes([0.05, 0.1, 0.42, 0.78])
-    top = fig.add_axes([0.52, 0.1, 0.3, 0.78])
-    bars = fig.add_axes([0.87, 0.1, 0.11, 0.78])
-    heading = plot_title("Crane motion", title)
-    scale = ("true scale" if exaggerate == 1.0 else
-             f"structure deformations x {exaggerate:g}, load at its true position")
-    fig.suptitle(f"{heading}   ({scale})", fontsize=12)
-    side.set(xlim=(lo[0], hi[0]), ylim=(min(lo[2], -0.5), hi[2]), aspect="equal",
-             xlabel="x [m] (forward)", ylabel="z [m]", title="side view")
-    top.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), aspect="equal", xlabel="x [m]", ylabel="y [m] (left)",
-            title="top view")
-    for ax in (side, top):
-        ax.grid(True, alpha=0.3)
-    side.axhline(0.0, color="saddlebrown", lw=1.5)
-    (s_chassis,) = side.plot([], [], color="0.25", lw=4)
-    (s_legs,) = side.plot([], [], color="0.25", lw=2)
-    (s_stand,) = side.plot([], [], color="0.45", lw=3)
-    (s_boom,) = side.plot([], [], color="orange", lw=3, marker="o", ms=2)
-    (s_rope,) = side.plot([], [], color="k", lw=0.8)
-    (s_load,) = side.plot([], [], "s", color="tab:blue", ms=10)
-    (s_cw,) = side.plot([], [], "s", color="0.4", ms=12)
-    (t_chassis,) = top.plot([], [], color="0.25", lw=2)
-    (t_boom,) = top.plot([], [], color="orange", lw=3)
-    (t_rope,) = top.plot([], [], color="k", lw=0.8)
-    (t_load,) = top.plot([], [], "s", color="tab:blue", ms=10)
-    t_pads = top.scatter(geo[0]["pads"][:, 0], geo[0]["pads"][:, 1], s=80, c="tab:green", zorder=3)
-    for i, (x, y) in enumerate(geo[0]["pads"][:, :2]):
-        top.annotate(f"S{i}", (x, y), xytext=(6, 6), textcoords="offset points", fontsize=8)
-    clock = side.text(0.02, 0.95, "", transform=side.transAxes, fontsize=10)
-    bar_artists = None
-    if forces is not None:
-        bar_artists = bars.bar(range(4), forces[0], color="tab:green")
-        bars.set(xticks=range(4), xticklabels=[f"S{i}" for i in range(4)], ylim=(0, 1.1 * forces.max()),
-                 ylabel="support load [kN]", title="support loads")
-        bars.plot(range(4), forces[0], "_", color="k", ms=18, mew=1.5, label="t = 0")
-        bars.legend(fontsize=7, loc="upper left")
-        bars.grid(True, axis="y", alpha=0.3)
-    else:
-        bars.set_axis_off()
-
-    def draw(j):
-        g, k = geo[j], rows[j]
-        c = g["chassis"]
-        ring = c[[0, 1, 3, 2, 0]]
-        s_chassis.set_data(c[[2, 0], 0], c[[2, 0], 2])
-        legs = np.full((6, 3), np.nan)
-        legs[[0, 3]], legs[[1, 4]] = g["pads"][[0, 2]], c[[0, 2]]
-        s_legs.set_data(legs[:, 0], legs[:, 2])
-        stand = np.vstack([g["counterweight"], g["turntable"], g["boom"][0]])
-        s_stand.set_data(stand[:, 0], stand[:, 2])
-        s_boom.set_data(g["boom"][:, 0], g["boom"][:, 2])
-        s_rope.set_data([g["tip"][0], g["load"][0]], [g["tip"][2], g["load"][2]])
-        s_load.set_data([g["load"][0]], [g["load"][2]])
-        s_cw.set_data([g["counterweight"][0]], [g["counterweight"][2]])
-        t_chassis.set_data(ring[:, 0], ring[:, 1])
-        t_boom.set_data(g["boom"][:, 0], g["boom"][:, 1])
-        t_rope.set_data([g["tip"][0], g["load"][0]], [g["tip"][1], g["load"][1]])
-        t_load.set_data([g["load"][0]], [g["load"][1]])
-        lifted = q[k, :4] <= 0.0
-        t_pads.set_color(["red" if x else "tab:green" for x in lifted])
-        clock.set_text(f"t = {t[k]:5.2f} s")
-        if bar_artists is not None:
-            for i, b in enumerate(bar_artists):
-                b.set_height(forces[k, i])
-                b.set_color("red" if lifted[i] else "tab:green")
-        return []
-
+    frames = _Frames(plt, result, CraneModel(dict(parameters or {})), fps, speed, exaggerate, title)
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     targets = [(out, PillowWriter(fps=fps), 80)]
     if mp4 and shutil.which("ffmpeg"):
         targets.append((out.with_suffix(".mp4"), FFMpegWriter(fps=fps), 120))
+    n = len(frames.rows)
     try:
-        for path, writer, dpi in targets:      # one draw per frame (FuncAnimation.save draws twice)
-            with writer.saving(fig, str(path), dpi):
-                for j in range(len(rows)):
-                    draw(j)
-                    writer.grab_frame()
+        with progress(n * len(targets), "animate", "frame", show_progress) as bar:
+            for path, writer, dpi in targets:      # one draw per frame (FuncAnimation.save draws twice)
+                with writer.saving(frames.fig, str(path), dpi):
+                    for j in range(n):
+                        frames.draw(j)
+                        writer.grab_frame()
+                        bar.update(1)
     finally:
-        plt.close(fig)
+        plt.close(frames.fig)
     return [path for path, _, _ in targets]
 
 
@@ -198,6 +276,7 @@ def add_arguments(p):
                    help="factor on the structure's elastic deformations drawn (default 1: true "
                         "scale); the load is always drawn at its true position")
     p.add_argument("--no-mp4", action="store_true", help="GIF only, even where ffmpeg exists")
+    p.add_argument("--no-progress", action="store_true", help="no progress report")
 
 
 def main_animate(args, load_scenario_parameters) -> int:
@@ -212,9 +291,13 @@ def main_animate(args, load_scenario_parameters) -> int:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
     result = read_csv(path, crane_names=True)
-    params = load_scenario_parameters(args.scenario) if args.scenario else {}
+    params, name = {}, path.stem
+    if args.scenario:       # a Scenario or its parameters: the title is the scenario's name
+        loaded = load_scenario_parameters(args.scenario)
+        params = getattr(loaded, "parameters", loaded)
+        name = getattr(loaded, "name", None) or Path(args.scenario).stem
     out = Path(args.out) if args.out else path.with_suffix(".gif")
-    files = animate(result, out, params, args.fps, args.speed, args.exaggerate, title=path.stem,
-                    mp4=not args.no_mp4)
+    files = animate(result, out, params, args.fps, args.speed, args.exaggerate, title=name,
+                    mp4=not args.no_mp4, show_progress=not args.no_progress)
     print("wrote " + ", ".join(str(f) for f in files))
     return 0
