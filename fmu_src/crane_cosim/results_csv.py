@@ -1,10 +1,20 @@
 """Result CSV files: one header line of variable names, one row per output time.
 
-Rows are written as they are computed, each flushed as a whole line, so an
-interrupted run leaves a valid, truncated file; a write that fails (disk full, file
-size limit) is cut back to the last whole row and raised as :class:`CsvWriteError`.
-Numbers are written with 17 significant digits: reading a
-file back gives the computed values exactly.  Booleans are 0/1.
+One writer for every result file of the package (:class:`CsvWriter`: runs, sweeps,
+charts, SSP runs):
+
+- Rows are written as they are computed, each flushed as a whole line; a write that
+  fails (disk full, file size limit) is cut back to the last whole row and raised as
+  :class:`CsvWriteError`.
+- Atomic: the rows go to a temporary file beside the target, renamed onto it once
+  the first row is on disk.  A run that ends before its first row (an error, a
+  Ctrl-C while starting) leaves an earlier file of that name as it was; one that got
+  further leaves a valid file of whole rows.  At that rename the files an earlier
+  run left beside it (``replaces``: its plots, its animation) are removed, so a
+  folder never mixes two runs; :meth:`CsvWriter.replaced_note` says which.
+- Numbers: Reals with 17 significant digits by default (``number=repr`` for the
+  shortest exact form); reading a file back gives the computed values exactly.
+  Booleans are 0/1.
 
 Units: next to ``NAME.csv`` the writer puts ``NAME.units.json``, a JSON object
 ``{"columns": {column: {"unit": ..., "description": ...}}}`` with the SI unit of every
@@ -22,11 +32,13 @@ import csv
 import json
 import os
 import signal
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CsvWriter", "CsvWriteError", "read_csv", "units_path", "write_units", "read_units", "output_units"]
+__all__ = ["CsvWriter", "CsvWriteError", "read_csv", "units_path", "write_units", "read_units", "output_units",
+           "replace_atomically", "temporary_beside"]
 
 
 def units_path(csv_path) -> Path:
@@ -35,13 +47,47 @@ def units_path(csv_path) -> Path:
     return p.with_name(p.stem + ".units.json")
 
 
-def write_units(csv_path, columns: dict) -> Path:
-    """Write the sidecar of ``csv_path``: ``columns`` maps name -> (unit, description)."""
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_MODE = 0o666 & ~_umask()
+
+
+def temporary_beside(path):
+    """(fd, name) of a new temporary file beside ``path``, with the mode ``open`` would
+    give ``path`` (mkstemp's are private)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    os.chmod(tmp, _MODE)
+    return fd, tmp
+
+
+def replace_atomically(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file beside it and a rename."""
+    path = Path(path)
+    fd, tmp = temporary_beside(path)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _units_json(csv_path, columns: dict) -> bytes:
     data = {"csv": Path(csv_path).name,
             "columns": {n: {"unit": u, "description": d} for n, (u, d) in columns.items()}}
-    path = units_path(csv_path)
-    path.write_text(json.dumps(data, indent=1) + "\n")
-    return path
+    return (json.dumps(data, indent=1) + "\n").encode()
+
+
+def write_units(csv_path, columns: dict) -> Path:
+    """Write the sidecar of ``csv_path``: ``columns`` maps name -> (unit, description)."""
+    return replace_atomically(units_path(csv_path), _units_json(csv_path, columns))
 
 
 def read_units(csv_path) -> dict:
@@ -56,6 +102,7 @@ def output_units() -> dict:
     """(unit, description) of ``time`` and every crane output."""
     from truck_crane.signals import OUTPUTS
     return {"time": ("s", "Simulation time"), **{s.name: (s.unit, s.description) for s in OUTPUTS}}
+
 
 # A file-size limit (ulimit -f) kills the process with SIGXFSZ by default; ignored, the
 # write fails with EFBIG instead and is reported like a full disk.
@@ -88,56 +135,130 @@ class CsvWriteError(OSError):
     """Writing a result file failed; the file holds every whole row written before."""
 
 
+def _g17(x: float) -> str:
+    return f"{x:.17g}"
+
+
+def _quoted(text: str) -> str:
+    return '"' + text.replace('"', '""') + '"'
+
+
+def _header(name: str) -> str:
+    return _quoted(name) if "," in name or '"' in name else name
+
+
+def _formatter(type_name: str, number):
+    if type_name == "Boolean":
+        return lambda v: "1" if v else "0"
+    if type_name in ("Integer", "Enumeration"):
+        return lambda v: str(int(v))
+    if type_name == "String":
+        return lambda v: _quoted(str(v))
+    return lambda v: number(float(v))
+
+
 class CsvWriter:
-    """Incremental CSV writer (context manager).
+    """Incremental, atomic CSV writer (context manager).
 
     Parameters
     ----------
     path : path-like
     names : sequence of str
         Column names, ``time`` first.
+    units : dict, optional
+        name -> (unit, description): written to the sidecar (columns without one: "").
+    types : sequence of str, optional
+        FMI type name of each column (``Real``, ``Integer``, ``Boolean``, ``String``);
+        default all Real.
+    number : callable, optional
+        float -> text of a Real (default 17 significant digits).
+    replaces : iterable of str
+        Names of files beside ``path`` that an earlier run wrote (its plots): removed
+        when this file replaces the earlier one.
     """
 
-    def __init__(self, path, names, units: dict | None = None):
+    def __init__(self, path, names, units: dict | None = None, types=None, number=None, replaces=()):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.names = list(names)
-        if units is not None:      # name -> (unit, description); columns without one: ""
-            write_units(self.path, {n: units.get(n, ("", "")) for n in self.names})
         self.rows = 0
-        self._file = open(self.path, "w", newline="")
+        self.replaced = []          # names of the earlier run's files this one replaced
+        self._units = None if units is None else {n: units.get(n, ("", "")) for n in self.names}
+        self._replaces = [n for n in dict.fromkeys(replaces)
+                          if n not in (self.path.name, units_path(self.path).name)]
+        number = number or _g17
+        self._formats = [_formatter(t, number) for t in (types or ["Real"] * len(self.names))]
+        fd, self._tmp = temporary_beside(self.path)
+        self._file = os.fdopen(fd, "w", newline="")
+        self._committed = False
         self._good = 0              # bytes of whole lines known to be on disk
-        self._put(",".join(self.names) + "\n", "the header")
+        try:
+            self._put(",".join(_header(n) for n in self.names) + "\n", "the header")
+        except BaseException:
+            self.close()
+            raise
 
     def _put(self, line: str, what: str) -> None:
         try:
             self._file.write(line)
             self._file.flush()
         except OSError as exc:
-            self._cut_back()
+            cut_back(self._file, self._good)
+            kept = (f"it keeps the {self.rows} whole rows before" if self._committed else
+                    "no row written" + (", the earlier file kept" if self.path.exists() else ""))
             raise CsvWriteError(exc.errno, f"writing {self.path} failed at {what} "
-                                f"({exc.strerror or exc}); it keeps the {self.rows} whole rows before") from None
+                                f"({exc.strerror or exc}); {kept}") from None
         self._good += len(line.encode())
 
-    def _cut_back(self) -> None:
-        cut_back(self._file, self._good)
+    def _commit(self) -> None:
+        """The first row is on disk: put the sidecar and the file in place of an earlier run's."""
+        folder = self.path.parent
+        earlier = [n for n in (self.path.name, units_path(self.path).name) if (folder / n).exists()]
+        if self._units is not None:
+            write_units(self.path, self._units)
+        for name in self._replaces:
+            if (folder / name).is_file():
+                (folder / name).unlink()
+                earlier.append(name)
+        os.replace(self._tmp, self.path)
+        self._committed = True
+        self.replaced = earlier
 
     def write(self, row) -> None:
-        """Append one row (a sequence of numbers in column order), flushed whole."""
-        line = ",".join(f"{float(x):.17g}" for x in row) + "\n"
+        """Append one row (a sequence of values in column order), flushed whole."""
+        line = ",".join(f(x) for f, x in zip(self._formats, row)) + "\n"
         self._put(line, f"row {self.rows + 1}")
         self.rows += 1
+        if not self._committed:
+            self._commit()
 
     def write_array(self, result: np.ndarray) -> None:
         for row in np.column_stack([result[n].astype(float) for n in self.names]):
             self.write(row)
+
+    def written(self) -> str:
+        """What is on disk, for a message: rows and file, or that an earlier file was kept."""
+        if self._committed:
+            return f"{self.rows} rows written to {self.path}"
+        return f"no row written, the earlier {self.path} kept" if self.path.exists() else "no row written"
+
+    def replaced_note(self) -> str:
+        """One line naming the earlier run's files this one replaced ("" if none)."""
+        if not self.replaced:
+            return ""
+        pngs = [n for n in self.replaced if n.endswith(".png")]
+        names = [n for n in self.replaced if not n.endswith(".png")]
+        names += [f"{len(pngs)} plot{'s' if len(pngs) > 1 else ''}"] if pngs else []
+        return f"replaced an earlier run's {', '.join(names)} in {self.path.parent}/"
 
     def close(self) -> None:
         if not self._file.closed:
             try:
                 self._file.close()
             except OSError:
-                self._cut_back()
+                cut_back(self._file, self._good)
+        if not self._committed:          # no row: an earlier file stays as it was
+            Path(self._tmp).unlink(missing_ok=True)
 
     def __enter__(self):
         return self
