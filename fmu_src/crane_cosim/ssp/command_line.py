@@ -88,7 +88,9 @@ def main_ssp(argv=None):
         print(f"interrupted: {interruption}", file=sys.stderr)
         return 130
     except Exception as error:  # an FMU or engine failing mid-run
-        print(f"error: {type(error).__name__}: {' '.join(str(error).split())}", file=sys.stderr)
+        # an FMU's refusal (crane_cosim.fmu_session.FmuRefused) is a RuntimeError, named so
+        kind = "RuntimeError" if isinstance(error, RuntimeError) else type(error).__name__
+        print(f"error: {kind}: {' '.join(str(error).split())}", file=sys.stderr)
         return 1
     print(f"wrote {len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s, "
           f"to {arguments.output}")

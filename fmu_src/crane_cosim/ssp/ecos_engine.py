@@ -272,7 +272,6 @@ class EcosEngine:
             from ecospy import EcosLib
             said = self._errors.messages[0] if self._errors.messages else EcosLib.get_last_error() or "no message"
             raise RuntimeError(f"Ecos could not initialize the system: {said}")
-        return self.read_recorded()
 
     def step(self, time, step_size):
         """One Ecos step (``step(1)``); ``time`` and ``step_size`` are Ecos's own.
@@ -286,7 +285,6 @@ class EcosEngine:
             self.simulation.step(1)
         if self._errors.messages:
             raise RuntimeError(f"Ecos step from t={time:g} s: an FMU refused: {self._errors.messages[0]}")
-        return self.read_recorded()
 
     def close(self):
         """Terminate and free the Ecos simulation, remove the package copy."""

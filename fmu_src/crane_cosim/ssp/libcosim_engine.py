@@ -237,7 +237,7 @@ class LibcosimEngine:
         self._step_number += 1
 
     def initialize(self, start_time, stop_time):
-        """Take libcosim's first step (which initializes) and return the step-0 sample.
+        """Take libcosim's first step (which initializes; its sample is the step-0 row).
 
         A failure of that first step is raised by the next :meth:`step`, after
         the start row has been written.
@@ -246,16 +246,18 @@ class LibcosimEngine:
             self._step(start_time)
         except RuntimeError as error:
             self._pending = error
-        return self._row(0)
 
     def step(self, time, step_size):
-        """Recorded values at ``time + step_size`` (the first step was taken by :meth:`initialize`)."""
+        """One macro step from ``time`` (the first was taken by :meth:`initialize`)."""
         if self._pending is not None:
             raise self._pending
         if self._first_returned:
             self._step(time)
         self._first_returned = True
-        return self._row(self._step_number)
+
+    def read_recorded(self):
+        """Values of the recorded variables: the step-0 sample until :meth:`step` was called."""
+        return self._row(self._step_number if self._first_returned else 0)
 
     def close(self):
         """Release the execution and give the standard output back."""

@@ -20,9 +20,14 @@ Initialization: instantiate → setupExperiment → set parameters →
 enterInitializationMode → as many passes of (read outputs, exchange, set
 inputs) as there are components (stopping early once nothing changes) →
 exitInitializationMode → one more exchange.
+
+Each FMU is a :class:`~crane_cosim.fmu_session.FmuSession`: a call it refuses
+raises :class:`~crane_cosim.fmu_session.FmuRefused` with the FMU's own message.
+The run loop is :func:`crane_cosim.drive.drive`.
 """
 
-from .fmu_instance import FmuInstance
+from ..fmu_session import FmuSession
+from .errors import SSPError
 
 MASTERS = ("jacobi", "gauss-seidel")
 
@@ -56,7 +61,7 @@ class FixedStepMaster:
             self._recorded_by_component.setdefault(component, []).append(variable)
         try:
             for name, component in plan.components.items():
-                self.instances[name] = FmuInstance(component)
+                self.instances[name] = FmuSession(component.fmu_path, name, component.model_description)
         except BaseException:
             self.close()
             raise
@@ -90,49 +95,45 @@ class FixedStepMaster:
             values.update({f"{component}.{variable}": value for variable, value in read.items()})
         return values
 
-    def initialize(self, start_time, stop_time):
-        """Run the initialization sequence and exchange initial outputs.
+    def _instantiate(self, name, start_time, stop_time):
+        """Instantiate, set up the experiment and apply the bound parameters."""
+        session = self.instances[name]
+        session.instantiate()
+        session.setup_experiment(start_time, stop_time)
+        try:
+            session.set({parameter.variable: parameter.value for parameter in self.plan.components[name].parameters})
+        except Exception as error:
+            raise SSPError(f"component {name!r}: setting parameters failed ({error})") from None
 
-        Returns
-        -------
-        dict
-            Recorded values at ``start_time``.
-        """
+    def initialize(self, start_time, stop_time):
+        """Run the initialization sequence and exchange initial outputs."""
         names = list(self.instances)
+        for name in names:
+            self._instantiate(name, start_time, stop_time)
         for instance in self.instances.values():
-            instance.instantiate(start_time, stop_time)
-        for instance in self.instances.values():
-            instance.call("enterInitializationMode")
+            instance.enter_initialization_mode()
         for _ in range(max(1, len(names))):
             self._read_outputs(names)
             if not self._exchange(names):
                 break
         for instance in self.instances.values():
-            instance.call("exitInitializationMode")
+            instance.exit_initialization_mode()
         self._read_outputs(names)
         self._exchange(names)
-        return self.read_recorded()
 
     def step(self, time, step_size):
-        """One macro step from ``time``.
-
-        Returns
-        -------
-        dict
-            Recorded values at ``time + step_size``.
-        """
+        """One macro step from ``time`` (the recorded values: :meth:`read_recorded`)."""
         names = list(self.instances)
         if self.algorithm == "jacobi":
             for name in names:
-                self.instances[name].do_step(time, step_size)
+                self.instances[name].step(time, step_size)
             self._read_outputs(names)
         else:
             for name in names:
                 self._exchange([name])
-                self.instances[name].do_step(time, step_size)
+                self.instances[name].step(time, step_size)
                 self._read_outputs([name])
         self._exchange(names)
-        return self.read_recorded()
 
     def close(self):
         """Terminate and free every FMU."""

@@ -3,16 +3,17 @@
 :func:`run_ssp` is the entry point used by the command line.  The time grid
 is exact, :math:`t_k = t_0 + k h` for :math:`k = 0 \\dots n` with
 :math:`n = (t_{stop} - t_0)/h` (which must be a whole number); time is never
-accumulated.
+accumulated.  The loop, the recorder, the Ctrl-C handler and the CSV writer are
+the package's one set (:mod:`crane_cosim.drive`, :mod:`crane_cosim.interrupts`,
+:mod:`crane_cosim.results_csv`).
 """
-
-import math
-import signal
-import threading
 
 from tqdm import tqdm
 
-from .csv_output import CsvResultWriter, result_columns
+from ..drive import GridError, Recorder, TimeGrid, drive
+from ..interrupts import DeferredInterrupt
+from ..results_csv import CsvWriter
+from .columns import result_columns, result_dtype
 from .errors import SSPError, SimulationInterrupted
 from .masters import MASTERS, FixedStepMaster
 from .ssd_reader import open_package
@@ -23,55 +24,17 @@ PROGRESS_MIN_STEPS = 500
 """Runs with fewer macro steps than this show no progress bar."""
 
 
-#: most communication steps of one run
-MAX_STEPS = 10_000_000
-
-
 def time_grid(start_time, stop_time, step_size):
-    """Number of steps and the function giving :math:`t_k` on the exact grid.
-
-    Parameters
-    ----------
-    start_time, stop_time, step_size : float
+    """The exact grid from ``start_time`` to ``stop_time``, :class:`SSPError` if there is none.
 
     Returns
     -------
-    n_steps : int
-    time_at : callable
-        ``time_at(k) = start_time + k * step_size``.
+    crane_cosim.drive.TimeGrid
     """
-    if not (step_size and step_size > 0 and math.isfinite(step_size)):
-        raise SSPError(f"step size {step_size!r} must be positive and finite")
-    if stop_time is None or not math.isfinite(stop_time) or stop_time <= start_time:
-        raise SSPError(f"stop time {stop_time!r} must be finite and greater than the start time {start_time!r}")
-    ratio = (stop_time - start_time) / step_size
-    if ratio > MAX_STEPS:      # every step's row is kept in memory
-        raise SSPError(f"{ratio:.3g} steps of {step_size!r} s to {stop_time!r} s; at most {MAX_STEPS:.0e}")
-    n_steps = round(ratio)
-    if abs(ratio - n_steps) > 1e-9 * max(1.0, ratio):
-        raise SSPError(f"stop time {stop_time!r} is not start time {start_time!r} plus a whole number "
-                       f"of steps of {step_size!r}")
-    return n_steps, lambda k: start_time + k * step_size
-
-
-class _InterruptFlag:
-    """SIGINT handler that asks the loop to stop between two steps."""
-
-    def __init__(self):
-        self.raised = False
-        self._previous = None
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def _handle(self, signum, frame):
-        self.raised = True
-
-    def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+    try:
+        return TimeGrid.spanning(start_time, stop_time, step_size)
+    except GridError as error:
+        raise SSPError(str(error)) from None
 
 
 def _make_engine(engine, plan, columns, master, step_size, path):
@@ -148,29 +111,32 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
     stop_time = stop if stop is not None else experiment.stop_time
     if step_size is None:
         raise SSPError("no step size: give one or annotate ssd:DefaultExperiment with stepSize")
-    n_steps, time_at = time_grid(start_time, stop_time, step_size)
+    grid = time_grid(start_time, stop_time, step_size)
     columns = result_columns(plan, variables)
+    names = [name for name, _ in columns]
     simulation = _make_engine(engine, plan, columns, master, step_size, path)
+
+    def read():
+        values = simulation.read_recorded()
+        return [values[name] for name in names]
+
+    recorder = Recorder(read, result_dtype(columns))
     writer = None
     try:
-        writer = CsvResultWriter(columns, output)
-        with _InterruptFlag() as interrupt, tqdm(total=n_steps, disable=not progress or n_steps < PROGRESS_MIN_STEPS,
-                                                 unit="step", leave=False) as bar:
-            writer.write(start_time, simulation.initialize(start_time, stop_time))
-            for k in range(n_steps):
-                if interrupt.raised:
-                    raise KeyboardInterrupt
-                time = time_at(k)
-                # the grid time t_k and the constant step h (as Ecos steps): both engines
-                # then hand every FMU the same step sizes, bit for bit
-                writer.write(time_at(k + 1), simulation.step(time, step_size))
-                bar.update()
+        if output is not None:
+            writer = CsvWriter(output, ["time"] + names, types=["Real"] + [t for _, t in columns], number=repr)
+            recorder.sink = writer.write
+        with DeferredInterrupt() as interrupt, tqdm(total=grid.steps, unit="step", leave=False,
+                                                    disable=not progress or grid.steps < PROGRESS_MIN_STEPS) as bar:
+            simulation.initialize(start_time, stop_time)
+            # the grid time t_k and the constant step h (as Ecos steps): both engines
+            # then hand every FMU the same step sizes, bit for bit
+            drive(simulation, grid, recorder, interrupt=interrupt, progress=bar)
     except KeyboardInterrupt:
-        writer.close()
-        raise SimulationInterrupted(writer.rows[-1][0] if writer.rows else start_time,
-                                    len(writer.rows), output) from None
+        rows = recorder.rows
+        raise SimulationInterrupted(rows[-1][0] if rows else start_time, len(rows), output) from None
     finally:
         if writer is not None:
             writer.close()
         simulation.close()
-    return writer.to_array()
+    return recorder.result()
