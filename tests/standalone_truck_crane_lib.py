@@ -292,6 +292,41 @@ def deviations(py_rows: list, sa_rows: list):
     return worst, compared, nan_differ
 
 
+def run_twins(fmu, cases: list, cwd: Path, seeds=range(8)) -> list:
+    """The standalone runs of ``cases`` with their start positions moved by -2 .. 2 ulp
+    (the driver's perturb_start), once per seed, in one subprocess: [[rows of case i]
+    per seed]. How far such a move carries varies over orders of magnitude from seed
+    to seed (a few seeds can miss the sensitive direction): eight of them."""
+    cwd = Path(cwd)
+    seeds = list(seeds)
+    path, npz = cwd / "twins.json", cwd / "twins.npz"
+    twins = [dict(c, perturb_start=1000003 * s + k) for s in seeds for k, c in enumerate(cases)]
+    path.write_text(json.dumps(twins))
+    proc = subprocess.run([sys.executable, str(DRIVER), "cases", str(fmu), str(path), str(npz)],
+                          capture_output=True, text=True, cwd=cwd, timeout=1800)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert len(records(proc.stdout)) == len(twins)
+    with np.load(npz) as data:
+        return [[data[f"case{j * len(cases) + i}"] for i in range(len(cases))] for j in range(len(seeds))]
+
+
+def judge_outputs(fmu, cases: list, outputs: dict, cwd: Path, twin_factor: float):
+    """(worst deviation over scale per output, [(case, flavour deviation, twin deviation)]
+    for the cases over TOLERANCE, those of them whose flavour deviation is beyond
+    ``twin_factor`` x their twins'). The twins (run_twins) run for the cases over
+    TOLERANCE only: how far round-off in the start carries in that run."""
+    worst, _, nan_differ = deviations(outputs["pythonfmu"], outputs["standalone"])
+    assert nan_differ == 0, f"{nan_differ} rows where one flavour's outputs are NaN (a get failed)"
+    devs = [deviations([outputs["pythonfmu"][i]], [outputs["standalone"][i]])[0].max() for i in range(len(cases))]
+    over_idx = [i for i, d in enumerate(devs) if d > TOLERANCE]
+    twins = run_twins(fmu, [cases[i] for i in over_idx], cwd) if over_idx else []
+    over = []
+    for k, i in enumerate(over_idx):
+        twin = max(deviations([outputs["standalone"][i]], [t[k]])[0].max() for t in twins)
+        over.append((cases[i]["name"], float(devs[i]), float(twin)))
+    return worst, over, [o for o in over if o[1] > twin_factor * o[2]]
+
+
 FAMILIES = (("q", lambda n: n.startswith("q[")), ("qd", lambda n: n.startswith("qd[")),
             ("support forces / pressures", lambda n: n[:1] == "S" or n.startswith("stability.")
              or n.startswith("ground.")),

@@ -22,16 +22,9 @@ at least 1/TWIN_FACTOR as much as the flavours do. The signals this concerns are
 rates of the soft modes (qd[0..6], qd[13], qd[14], qd[17]) and the drive torques that
 follow them (bench/bench_standalone_truck_crane.py prints the figures of 1,000 sets).
 """
-import json
-import subprocess
-import sys
-
-import numpy as np
-import pytest
-
-from standalone_truck_crane_lib import (DRIVER, INSTANCE, TOLERANCE, compare_calls, crane_fmus,  # noqa: F401
-                                        deviations, family_table, flavour_dirs, logged_sub_step_warnings,
-                                        random_cases, records, run_cases, scenario_cases, sub_step_warnings)
+from standalone_truck_crane_lib import (INSTANCE, TOLERANCE, compare_calls, crane_fmus, deviations,  # noqa: F401
+                                        family_table, flavour_dirs, judge_outputs, logged_sub_step_warnings,
+                                        random_cases, run_cases, scenario_cases, sub_step_warnings)
 
 #: random sets in this test (bench/bench_standalone_truck_crane.py runs 1,000 and more)
 RANDOM_CASES = 120
@@ -59,47 +52,11 @@ def test_every_shipped_scenario_gives_the_same_statuses_messages_and_outputs(cra
     assert all(c[1] == 0 for r in recs["standalone"] for c in r["calls"])
 
 
-def _twins(fmu, cases, cwd):
-    """The standalone runs of ``cases`` with their start moved by -2 .. 2 ulp (two seeds):
-    {case index: rows} per seed."""
-    procs = []
-    for seed in (1, 2):
-        path = cwd / f"twins{seed}.json"
-        path.write_text(json.dumps([dict(c, perturb_start=seed * 100003 + k) for k, c in enumerate(cases)]))
-        procs.append((cwd / f"twins{seed}.npz", subprocess.Popen(
-            [sys.executable, str(DRIVER), "cases", str(fmu), str(path), str(cwd / f"twins{seed}.npz")],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd)))
-    out = []
-    for npz, proc in procs:
-        stdout, stderr = proc.communicate(timeout=600)
-        assert proc.returncode == 0, stderr[-3000:]
-        assert len(records(stdout)) == len(cases)
-        with np.load(npz) as data:
-            out.append([data[f"case{i}"] for i in range(len(cases))])
-    return out
-
-
-def judge_random_cases(fmu, cases, recs, outputs, cwd):
-    """(mismatched calls, worst deviation per output, [(case, flavour dev, twin dev)] over
-    TOLERANCE, those whose flavour deviation is beyond TWIN_FACTOR x their twins'); the
-    twins run for the cases over TOLERANCE only."""
-    mismatches = _mismatches(recs)
-    worst, _, nan_differ = deviations(outputs["pythonfmu"], outputs["standalone"])
-    assert nan_differ == 0
-    devs = [deviations([outputs["pythonfmu"][i]], [outputs["standalone"][i]])[0].max() for i in range(len(cases))]
-    over_idx = [i for i, d in enumerate(devs) if d > TOLERANCE]
-    twins = _twins(fmu, [cases[i] for i in over_idx], cwd) if over_idx else [[], []]
-    over = []
-    for k, i in enumerate(over_idx):
-        twin = max(deviations([outputs["standalone"][i]], [t[k]])[0].max() for t in twins)
-        over.append((cases[i]["name"], float(devs[i]), float(twin)))
-    return mismatches, worst, over, [o for o in over if o[1] > TWIN_FACTOR * o[2]]
-
-
 def test_random_parameter_and_input_sets_give_the_same_statuses_messages_and_outputs(crane_fmus, tmp_path):
     cases = random_cases(RANDOM_CASES)
     recs, outputs = run_cases(crane_fmus, cases, tmp_path)
-    mismatches, worst, over, beyond = judge_random_cases(crane_fmus["standalone"], cases, recs, outputs, tmp_path)
+    mismatches = _mismatches(recs)
+    worst, over, beyond = judge_outputs(crane_fmus["standalone"], cases, outputs, tmp_path, TWIN_FACTOR)
     assert not mismatches, f"{len(mismatches)} differences, first: " + "\n".join(mismatches[:3])
     assert sub_step_warnings(recs["standalone"]) == logged_sub_step_warnings(recs["stderr"]["pythonfmu"])
     table = family_table(worst)
