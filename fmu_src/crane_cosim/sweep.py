@@ -43,14 +43,15 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi1 import FMICallException
 
 from truck_crane import stability
 from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameters
 from truck_crane.scenarios import HOIST_SPEED, HOIST_START
 from truck_crane.statics import EquilibriumError
 
+from .drive import SignalInputs, TimeGrid, drive, stopped_early
 from .fmu_run import CraneFmu, FmuRunError, ensure_fmu
+from .fmu_session import FmuRefused
 from .interrupts import DeferredInterrupt
 from .plots import plot_sweep
 from .results_csv import CsvWriter
@@ -144,44 +145,60 @@ def worker_info() -> dict:
             "runs": sum(f.runs for f in _WORKER_FMUS.values())}
 
 
+class LiftTipped(FmuRunError):
+    """The FMU stopped the lift because the crane tipped over: a result of the case."""
+
+
+class _LiftWatch:
+    """The recorder of a lift: smallest support load, any support lifted, the time the
+    load left the ground; :meth:`done` once it has been clear for ``after_clear`` s."""
+
+    def __init__(self, session, after_clear):
+        self._read = session.reader(["stability.min_support_force", "load.on_ground"]
+                                    + [f"S{i}.lifted" for i in range(4)])
+        self.after_clear = after_clear
+        self.smin, self.lifted, self.clear_at, self.time = math.inf, False, math.nan, 0.0
+
+    def sample(self, time):
+        smin, on_ground, *lifted = self._read()
+        self.time = time
+        self.smin = min(self.smin, smin)
+        self.lifted = self.lifted or any(lifted)
+        if math.isnan(self.clear_at) and not on_ground:
+            self.clear_at = time
+
+    def done(self) -> bool:
+        return self.time >= self.clear_at + self.after_clear - 1e-9
+
+
 def dynamic_lift(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, h=STEP,
                  after_clear=AFTER_CLEAR):
     """Slack-rope lift (case 3) through ``fmu`` until the load has been clear of the ground
     for ``after_clear`` seconds, or ``duration`` seconds at most.
 
     Returns (min support load [N], any support lifted, time the load left the ground
-    [s], nan if it never did).
+    [s], nan if it never did).  Raises :class:`LiftTipped` when the FMU stops the lift
+    because the crane tipped over (or cannot start it: no equilibrium to start from),
+    :class:`FmuRunError` when it refuses a step for another reason.
     """
-    fmu.initialize(dict(params, **{"load.lift_case": 3}))
-    s = fmu.slave
-    vr_cmd = fmu.vr["hoist.speed_cmd"]
-    vr_min = fmu.vr["stability.min_support_force"]
-    vr_lifted = [fmu.vr[f"S{i}.lifted"] for i in range(4)]
-    vr_ground = [fmu.vr["load.on_ground"]]
     ramp_end = HOIST_START + 0.02
-    n = int(round(duration / h))
-    smin = s.getReal([vr_min])[0]
-    lifted = any(s.getBoolean(vr_lifted))
-    clear_at = math.nan if s.getBoolean(vr_ground)[0] else 0.0
-    for k in range(n):
-        t = k * h
-        cmd = float(np.interp(t, (0.0, HOIST_START, ramp_end), (0.0, 0.0, hoist_speed)))
-        s.setReal([vr_cmd], [cmd])
-        try:
-            s.doStep(t, (k + 1) * h - t)
-        except FMICallException:
-            errors = fmu.errors()
-            if any("tipped over" in m for m in errors):
-                raise                       # a result: the crane tipped during the lift
-            raise FmuRunError(f"case {params}: the TruckCrane FMU stopped at t = {t:g} s of "
-                              f"{n * h:g} s: {next(iter(errors), 'no message from the FMU')}") from None
-        smin = min(smin, s.getReal([vr_min])[0])
-        lifted = lifted or any(s.getBoolean(vr_lifted))
-        if math.isnan(clear_at) and not s.getBoolean(vr_ground)[0]:
-            clear_at = (k + 1) * h
-        if (k + 1) * h >= clear_at + after_clear - 1e-9:
-            break
-    return float(smin), bool(lifted), clear_at
+    inputs = SignalInputs(fmu.session, {"hoist.speed_cmd": lambda t: float(
+        np.interp(t, (0.0, HOIST_START, ramp_end), (0.0, 0.0, hoist_speed)))})
+    grid = TimeGrid(0.0, h, int(round(duration / h)))
+    what = f"case {params}: the TruckCrane FMU"
+    try:
+        fmu.initialize(dict(params, **{"load.lift_case": 3}))
+    except FmuRefused as refused:
+        raise LiftTipped(str(stopped_early(what, refused, grid)), refused.messages) from None
+    watch = _LiftWatch(fmu.session, after_clear)
+    try:
+        drive(fmu.session, grid, watch, inputs, until=watch.done)
+    except FmuRefused as refused:
+        stopped = stopped_early(what, refused, grid)
+        if any("tipped over" in m for m in refused.messages):
+            raise LiftTipped(str(stopped), refused.messages) from None
+        raise stopped from None
+    return float(watch.smin), bool(watch.lifted), watch.clear_at
 
 
 def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, h=STEP):
@@ -213,7 +230,7 @@ def evaluate_case(params: dict, fmu_path, lift_duration=LIFT_DURATION, hoist_spe
             radius = math.nan
     try:
         smin, lifted, clear_at = dynamic_lift(_worker_fmu(fmu_path), params, lift_duration, hoist_speed)
-    except FMICallException:              # the FMU stopped the lift: the crane tipped over
+    except LiftTipped:                    # the FMU stopped the lift: the crane tipped over
         smin, lifted, clear_at = 0.0, True, math.nan
     row = {"radius": radius, "statically_stable": float(stable)}
     row.update({f"S{i}.static": float(support[i]) for i in range(4)})
