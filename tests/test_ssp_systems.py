@@ -155,10 +155,12 @@ def test_hydraulics_set_is_the_crane_static_force_and_pivot_geometry(packages):
     carried = _archive_set(packages["luff_hydraulics"], "hydraulics.ssv")
     crane = _archive_set_file(ROOT / "ssp" / "luff_hydraulics" / "crane.ssv")
     assert carried == ssp_packages.hydraulics_from_crane(crane)
-    # the static luff force of the 3 t case at 50 deg (kinematic-mode reaction), and the
-    # stroke spans the crane's luff range
-    assert carried["cylinder.initial_force"] == pytest.approx(1.96e5, rel=0.01)
-    assert 1.0 < carried["cylinder.retracted_length"] < 2.0 < carried["cylinder.stroke"]
+    # the static luff force of the 3 t case at 50 deg (kinematic-mode reaction, measured
+    # 188 kN), and a single-stage cylinder fits the crane's luff range: its closed length
+    # is the stroke plus a dead length (piston, gland, eyes) of at least 0.3 m
+    assert carried["cylinder.initial_force"] == pytest.approx(1.88e5, rel=0.01)
+    assert carried["cylinder.retracted_length"] >= carried["cylinder.stroke"] + 0.3
+    assert 2.0 < carried["cylinder.stroke"] < 3.0
 
 
 ENGINES = ("fmpy", "ecos", "libcosim")
