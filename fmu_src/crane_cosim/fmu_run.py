@@ -22,15 +22,13 @@ from truck_crane.signals import INPUTS, OUTPUTS
 
 from .drive import FmuRunError, Recorder, SignalInputs, TimeGrid, drive, stopped_early
 from .fmu_session import FmuRefused, FmuSession
+from .staleness import fmu_is_stale, stale_reason
 
 __all__ = ["ROOT", "default_fmu_path", "fmu_is_stale", "ensure_fmu", "input_table",
            "run_scenario_fmu", "CraneFmu", "FmuRunError", "FmuFileError", "check_crane_fmu",
            "project_modules_kept"]
 
 ROOT = Path(__file__).resolve().parents[2]          # repository (editable install)
-PACKAGES_DIR = Path(__file__).resolve().parents[1]   # fmu_src/ or site-packages/
-SOURCE_DIRS = (PACKAGES_DIR / "truck_crane", PACKAGES_DIR / "crane_fmi")
-SOURCE_SUFFIXES = {".py", ".toml", ".c", ".h", ".json"}
 OUT_NAMES = [s.name for s in OUTPUTS]
 
 
@@ -45,22 +43,6 @@ def default_fmu_path() -> Path:
     return default_dist() / "TruckCrane.fmu"
 
 
-def _sources():
-    for d in SOURCE_DIRS:
-        for p in d.rglob("*"):
-            if p.suffix in SOURCE_SUFFIXES and "__pycache__" not in p.parts and p.is_file():
-                yield p
-
-
-def fmu_is_stale(fmu: Path) -> bool:
-    """True if ``fmu`` is missing or older than any source it is built from."""
-    fmu = Path(fmu)
-    if not fmu.exists():
-        return True
-    built = fmu.stat().st_mtime
-    return any(p.stat().st_mtime > built for p in _sources())
-
-
 def build_fmus(dest=None, only=("TruckCrane",), verbose=False, log=print) -> list:
     """Build ``only`` (FMU or SSP system names) into ``dest`` with :mod:`crane_cosim.build`."""
     from .build import build
@@ -71,7 +53,7 @@ def build_fmus(dest=None, only=("TruckCrane",), verbose=False, log=print) -> lis
 
 def ensure_fmu(path=None, log=print, verbose=False) -> Path:
     """The TruckCrane FMU at ``path`` (default dist/), built first if missing or stale
-    (one ``log`` line; ``verbose`` lists its contents).
+    (:mod:`crane_cosim.staleness`; one ``log`` line; ``verbose`` lists its contents).
 
     An explicit ``path`` outside the default dist/ is used as it is.
     """
@@ -81,7 +63,10 @@ def ensure_fmu(path=None, log=print, verbose=False) -> Path:
             raise FileNotFoundError(f"{path}: no such FMU")
         check_crane_fmu(path)
         return path
-    if fmu_is_stale(path):
+    reason = stale_reason(path)
+    if reason is not None:
+        if verbose:
+            log(f"{path}: {reason}, building it")
         build_fmus(path.parent, log=log, verbose=verbose)
     return path
 
