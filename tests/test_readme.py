@@ -53,7 +53,8 @@ def test_readme_examples_run_as_written(tmp_path):
             summary = done.stdout
         if argv == ["build"]:       # quiet: one line per file built
             lines = done.stdout.splitlines()
-            assert len(lines) == 6 and all(line.startswith("built ") for line in lines), done.stdout
+            built = sorted([*(tmp_path / "dist").rglob("*.fmu"), *(tmp_path / "dist").rglob("*.ssp")])
+            assert len(lines) == len(built) >= 6 and all(line.startswith("built ") for line in lines), done.stdout
     out = tmp_path / "out"
     assert (out / "result.csv").is_file() and (out / "result.gif").is_file()
     assert (out / "chart" / "chart.png").is_file() and (out / "sweep" / "sweep.csv").is_file()
