@@ -26,6 +26,7 @@ from fmpy import read_model_description
 from crane_standalone import builder
 from standalone_truck_crane_lib import (ROOT, TESTS, compare_calls, crane_fmus, drive_both,  # noqa: F401
                                         effective_status, flavour_dirs)
+from standalone_driver import just_outside
 from tools import c_compiler
 
 OTHER = {"pythonfmu": "standalone", "standalone": "pythonfmu"}
@@ -61,7 +62,9 @@ def test_every_parameter_at_and_beyond_its_range_gives_the_same_refusal(crane_fm
         v = variables[name]
         message = sa_calls["fmi2ExitInitializationMode"][2][0][1]
         low, high = float(v.min), float(v.max)
-        assert f"parameter {name} = " in message and f"outside the allowed range [{low:g}, {high:g}]" in message, \
+        value = ({"below": int(low) - 1, "above": int(high) + 1, "int_min": -2**31, "int_max": 2**31 - 1}[label]
+                 if v.type == "Integer" else just_outside(low, -1) if label == "below" else just_outside(high, +1))
+        assert message == f"parameters: parameter {name} = {value!r} is outside the allowed range [{low:g}, {high:g}]", \
             message
         assert sa_calls["fmi2ExitInitializationMode"][1] == 3 and sa_calls["fmi2DoStep"][1] == 3, sa
         assert py_calls["fmi2ExitInitializationMode"][1] == 0 and py_calls["fmi2DoStep"][1] == 2, py
