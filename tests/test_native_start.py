@@ -512,9 +512,9 @@ def test_whole_start_matches_simulator_initialize(lib):
         assert np.max(np.abs(C - C_at_c)) <= 1e-9 * np.max(np.abs(C_at_c))
         worst_C = max(worst_C, np.max(np.abs(C - sim.model.C_modal)) / np.max(np.abs(sim.model.C_modal)))
         sim.model.C_modal[...] = C       # the sub-step from the same damping as C's
-        _, _, growing = python_sub_step(sim.model, sim.x, sim._stepper)
-        assert cause == sim.sub_step_cause
-        assert abs(h - sim.sub_step) <= (UNSTABLE_RTOL if growing else 1e-9) * sim.sub_step
+        h_py, cause_py, growing = python_sub_step(sim.model, sim.x, sim._stepper)
+        assert cause == cause_py == sim.sub_step_cause
+        assert abs(h - h_py) <= (UNSTABLE_RTOL if growing else 1e-9) * h_py
     print(f"\nwhole start: C_modal from C's own x0 within {worst_C:.2e} of Python's largest entry")
 
 
