@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from truck_crane.calibration import (ACCEL_RANGE, BOUNDED_FORCE_MAX, BOUNDED_SPEED_MAX, EI_HORIZONTAL_OVER_VERTICAL,
-                                     bounded_case, calibrate_bounded, hook_load, stiffness_overrides)
+                                     START_GRID, START_WINDOW, bounded_case, calibrate_bounded, hook_load,
+                                     stiffness_overrides)
 from truck_crane.parameters import PARAMETERS
 from truck_crane.scenarios import PAPER_HOIST_SPEED, PAPER_STEP_TIME, paper_case
 
@@ -128,7 +129,8 @@ c14, the hook speed (at most {BOUNDED_SPEED_MAX:g} m/s) and the winch's accelera
 (`hoist.max_accel`, {ACCEL_RANGE[0]:g}-{ACCEL_RANGE[1]:g} m/s2) fitted, and the rope force held at most
 {BOUNDED_FORCE_MAX:g} times the hook load. It ends on its bounds: hook speed
 {g(fit['hoist_speed'], 3)} m/s, acceleration {g(fit['hoist.max_accel'], 3)} m/s2 (rope force
-{g(fit['rope_peak_over_hook_load'], 3)} times the hook load on the 10 ms grid, {g(peaks['bounded, case I']['start_w'], 3)} on the 1 ms grid),
+{g(fit['rope_peak_over_hook_load'], 4)} times the hook load, read on a {1e3 * START_GRID:g} ms grid over the first
+{START_WINDOW:g} s; {g(peaks['bounded, case I']['start_w'], 4)} on the {1e3 * FINE:g} ms grid of the histories),
 EI_v {g(fit['boom.EI_vertical'], 3)} N m2, c14 {g(fit['bearing.stiffness'], 3)} N m/rad (step fit: {g(ei_v, 3)} and
 {g(c14, 3)}). Its case I residuals: {', '.join(f'{a} {b} {pct(r)}' for (a, b), r in res_b.items())}.
 Table 1, paper / step fit (the shipped values) / bounded fit; a cell survives if it is

@@ -156,6 +156,7 @@ def section_orientation(ctx: Context) -> Section:
     p7 = PAPER_TABLE1["q[7]"]
     wrows = [[way, f"{w['best'] + 1}", ", ".join(str(k + 1) for k in w["within_5_percent"])] for way, w in win.items()]
     rear = rows[0]
+    fit_lo, fit_hi = (100 * f(e["case1_fit"] for e in rows) for f in (min, max))
     supports = support_table(ctx, (("adopted: boom to the right", PAPER_SLEW), ("the model's slew 0: boom over the rear", 0.0)))
     decided = chosen == ADOPTED
     numbers = {"readings": [{k: v for k, v in e.items()} for e in rows], "winners": win, "best": best,
@@ -190,9 +191,10 @@ size of the effect it reads (supports: the paper's q1 min - q0 min =
 {p7['I']['ampl']} and {p7['II']['ampl']} rad). The statement enters as the largest change
 of the paper's S0 or S1 minimum from case I to case II, on the same support scale, with
 weight {STATEMENT_WEIGHT:g} against 1 for each printed number. Score = weighted rms of
-the scaled errors. Every reading is run with the shipped stiffnesses (the fitted
-numbers do not tell the readings apart: last column, the largest case I error of q8 and
-q14 max and min).
+the scaled errors. Every reading is run with the shipped stiffnesses, fitted at the
+adopted reading; the fitted numbers do not decide (last column: the largest case I
+error of q8 and q14 max and min, {fit_lo:.1f}-{fit_hi:.1f} % over the readings, within the
+calibration's 10 % for every one).
 
 Each reading's numbers (paper case I unless marked II):
 
