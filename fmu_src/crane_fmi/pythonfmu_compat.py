@@ -226,6 +226,9 @@ class BundleGuard:
     """
 
     def __init__(self, here: str):
+        # pythonfmu: without the shim, the folder is fmuResourceLocation less "file://",
+        # as the host wrote it: a trailing slash (fmusim's) stays, and __file__ has none
+        here = os.path.normpath(here) if here else ""
         self.here = here
         # every folder in resources/ counts (truck_crane is a namespace package)
         self.bundled = {n for n in (os.listdir(here) if here else ())

@@ -5,8 +5,10 @@ pythonfmu 0.7.0 ships its C++ wrapper as ``binaries/<platform>/<modelIdentifier>
 (:data:`INNER`) and compiles the shim, with the FMU's GUID compiled in, as
 ``<modelIdentifier>.so`` / ``.dll``. The shim forwards every fmi2 function to
 pythonfmu and adds the GUID check, NULL-argument checks, String calls answered
-without pythonfmu, no calls after an ``fmi2Fatal`` and, on Linux, libpython loaded
-globally so that a host without Python needs no ``LD_PRELOAD`` (see the C source).
+without pythonfmu, no calls after an ``fmi2Fatal``, the resource URI and instance
+name made readable for pythonfmu, '%' escaped in the slave's messages and, on Linux,
+libpython loaded globally so that a host without Python needs no ``LD_PRELOAD`` (see
+the C sources).
 
 Compilers are the native kernel's (:func:`truck_crane.native_build.c_compiler`,
 :func:`~truck_crane.native_build.mingw_compiler`): the host's gcc/cc for linux64
@@ -42,7 +44,7 @@ _PLATFORM_FLAGS = {"linux64": ("-fPIC", "-fvisibility=hidden", "-pthread"),
                    "win64": ("-static-libgcc",)}       # no libgcc DLL to ship beside it
 _LIBS = {"linux64": ("-ldl", "-lm"), "win64": ()}
 #: C sources per platform: the fast path (steps without Python) is Linux only
-_SOURCES = {"linux64": ("fmi2_shim.c", "fast_path.c"), "win64": ("fmi2_shim.c",)}
+_SOURCES = {"linux64": ("fmi2_shim.c", "host_strings.c", "fast_path.c"), "win64": ("fmi2_shim.c", "host_strings.c")}
 
 
 def compiler(platform: str) -> str | None:

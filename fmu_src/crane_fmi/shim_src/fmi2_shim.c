@@ -16,7 +16,9 @@
  *    segfaults the host); a leak is better than a double free;
  *  - on Linux, libpython is made global before pythonfmu's library is loaded, so a
  *    host without Python needs no LD_PRELOAD (pythonfmu's library does not link
- *    libpython, and numpy's extension modules look its symbols up globally).
+ *    libpython, and numpy's extension modules look its symbols up globally);
+ *  - pythonfmu gets the resource folder as a path it can read (any valid file URI,
+ *    host_strings.c), or the instance is refused with NULL.
  *
  * crane_fmi/shim_build.py writes shim_config.h, which defines SHIM_LIBPYTHON (the
  * building interpreter's libpython) and SHIM_LIBPYTHON_SONAME (tried where that path
@@ -41,6 +43,7 @@
 
 #include "fast_path.h"
 #include "fmi2_shim.h"
+#include "host_strings.h"
 #include "shim_config.h"
 
 extern const char shim_guid[];      /* this FMU's, as in its modelDescription.xml */
@@ -356,17 +359,25 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         say(functions, instanceName, fmi2Error, "%s: %s", fn, load_error);
         return NULL;
     }
+    char why[700];
+    char *folder = hs_resource_folder(fmuResourceLocation, why, sizeof why);
+    if (!folder || hs_unreadable_for_pythonfmu(folder, why, sizeof why)) {
+        say(functions, instanceName, fmi2Error, "%s: fmuResourceLocation %.300s: %s", fn, fmuResourceLocation, why);
+        free(folder);
+        return NULL;
+    }
     Shim *s = calloc(1, sizeof *s);
     if (!s) {
         say(functions, instanceName, fmi2Error, "%s: out of memory", fn);
+        free(folder);
         return NULL;
     }
     s->cb = *functions;         /* pythonfmu keeps a pointer: give it one that lives as long */
     if (!s->cb.logger)
         s->cb.logger = silent;  /* pythonfmu would call a NULL logger */
     snprintf(s->name, sizeof s->name, "%s", instanceName);
-    s->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->cb, visible,
-                                     loggingOn);
+    s->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, folder, &s->cb, visible, loggingOn);
+    free(folder);                                       /* pythonfmu keeps a copy */
     if (!s->inner) {
         free(s);
         return NULL;
