@@ -1,8 +1,9 @@
 /* Runs the shim's host_strings.c on each line of stdin, "MODE HEX" (the argument's
  * bytes in hex), and prints one line per input: "HEX" of the result, or "NULL WHY".
  * Modes: folder (hs_resource_folder), readable (hs_unreadable_for_pythonfmu: "0" or
- * "NULL WHY"), valid (hs_utf8_valid: "1" or "0"). Compiled with ASan and UBSan by
- * tests/test_host_forms.py, which compares every answer with Python's. */
+ * "NULL WHY"), valid (hs_utf8_valid: "1" or "0"), repair (hs_utf8_repaired), escape
+ * (hs_percent_escaped). Compiled with ASan and UBSan by tests/test_host_forms.py,
+ * which compares every answer with Python's. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -48,8 +49,13 @@ int main(void)
                 printf("0\n");
         } else if (!strcmp(mode, "valid")) {
             printf("%d\n", hs_utf8_valid(arg));
-        } else
-            return 2;
+        } else {
+            char *out = !strcmp(mode, "repair") ? hs_utf8_repaired(arg) : hs_percent_escaped(arg);
+            if (!out)
+                return 2;
+            print_hex(out);
+            free(out);
+        }
         free(arg);
     }
     return 0;

@@ -1,5 +1,6 @@
-"""What real hosts hand the pythonfmu FMUs (issue 23, items 1-2): every valid form of
-the resource URI and folders whose URI is percent-encoded. Each case runs in a
+"""What real hosts hand the pythonfmu FMUs (issue 23, items 1-4): every valid form of
+the resource URI, folders whose URI is percent-encoded, instance names that are not
+UTF-8, and loggers that treat the message as a printf format. Each case runs in a
 subprocess: today's failure was a crash of the host."""
 import json
 import os
@@ -17,7 +18,7 @@ from fmpy import read_model_description
 from crane_cosim import build as cosim_build
 from crane_fmi import pythonfmu_compat, shim_build
 from crane_fmi.builder import build_fmu
-from tools import c_compiler
+from tools import c_compiler, need_tool
 
 ROOT = Path(__file__).resolve().parent.parent
 FMUS = tuple(cosim_build.FMUS)
@@ -219,6 +220,108 @@ def test_a_bundle_pythonfmu_cannot_read_is_refused_with_null_and_a_message(fmus,
     assert refusals and words in refusals[0], record
 
 
+# ---- 3. instance names that are not UTF-8 -----------------------------------------------
+def _out_of_range_parameter(fmu):
+    """(value reference, value) of a Real parameter set above its maximum: the slave's
+    refusal message starts with the instance name."""
+    md = read_model_description(str(fmu))
+    var = next(v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"
+               and v.max is not None and float(v.max) < 1e300)
+    return var.valueReference, float(var.max) * 10 + 1
+
+
+@pytest.mark.parametrize("raw", [b"Kran_Gr\xf6\xdfe", b"ok\xe2\x82\xed\xa0\x80\xff"])
+@pytest.mark.parametrize("name", FMUS)
+def test_an_instance_name_that_is_not_utf8_is_taken_with_replacement(fmus, c_host, tmp_path, name, raw):
+    # before: a segfault in pythonfmu's constructor (Py_BuildValue("s") fails, its
+    # NULL result is released)
+    unzipped = extract(fmus[name], tmp_path / "fmu")
+    location = (unzipped / "resources").as_uri()
+    record = run_c_host(c_host, fmus[name], unzipped, location, name=raw)
+    assert record["rc"] == 0, record
+    assert record.get("instantiate") == "ok" and record.get("step") == str(OK), record
+    assert errors(record) == [], record
+    # the slave knows the name decoded with replacement, as Python decodes it; the
+    # host's logger gets its own name back
+    refused = run_c_host(c_host, fmus[name], unzipped, location, name=raw,
+                         values=[_out_of_range_parameter(fmus[name])])
+    assert refused["rc"] == 0 and refused.get("step") == str(DISCARD), refused
+    decoded = raw.decode("utf-8", errors="replace")
+    assert any(m.startswith(f"{decoded}: ") and "outside" in m for m in errors(refused)), refused
+    assert all(n == raw for n, _, _ in record["log"] + refused["log"]), (record, refused)
+
+
+# ---- 4. messages reach a vfprintf logger with '%' escaped -------------------------------
+@pytest.mark.parametrize("name", FMUS)
+def test_a_percent_in_the_instance_name_reaches_a_printf_logger_as_text(fmus, c_host, tmp_path, name):
+    # before: the slave's messages passed through pythonfmu unescaped: rc 139
+    unzipped = extract(fmus[name], tmp_path / "fmu")
+    record = run_c_host(c_host, fmus[name], unzipped, (unzipped / "resources").as_uri(), name=b"Cr%s%s%s%s%n%n",
+                        values=[_out_of_range_parameter(fmus[name])])
+    assert record["rc"] == 0, record
+    assert record.get("instantiate") == "ok" and record.get("step") == str(DISCARD), record
+    assert any(m.startswith("Cr%s%s%s%s%n%n: ") and "outside" in m for m in errors(record)), record
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_a_percent_in_the_extraction_folder_reaches_a_printf_logger_as_text(fmus, c_host, tmp_path, name):
+    # the bundle check's refusal names the folder: without its digest file the
+    # extraction is refused at initialization
+    unzipped = extract(fmus[name], tmp_path / "p%s%s%n%n" / "fmu")
+    missing = unzipped / "resources" / "bundle_digest.txt"
+    missing.unlink()
+    record = run_c_host(c_host, fmus[name], unzipped, (unzipped / "resources").as_uri())
+    assert record["rc"] == 0, record
+    assert record.get("instantiate") == "ok" and record.get("step") == str(DISCARD), record
+    assert any(f"{missing} is missing" in m for m in errors(record)), record
+
+
+def _valgrind_records(text):
+    """[(kind, frames)] of the error records in valgrind's output."""
+    import re
+    records, current = [], None
+    for line in text.splitlines():
+        match = re.match(r"==\d+== ?(.*)$", line)
+        body = match.group(1).strip() if match else None
+        if body is None:
+            continue
+        if re.match(r"(Invalid|Conditional|Use of|Syscall|Mismatched|Source and destination|Argument)", body):
+            current = (body, [])
+            records.append(current)
+        elif current is not None and re.match(r"(at|by) 0x", body):
+            current[1].append(body)
+        elif not body:
+            current = None
+    return records
+
+
+def test_the_shim_s_instantiate_and_logging_are_clean_under_valgrind(fmus, c_host, tmp_path):
+    """A URI with localhost and a trailing slash, a name neither UTF-8 nor free of '%',
+    and the slave's refusal messages, through the shim under valgrind. Python and the
+    dynamic loader have reports of their own; none may start in the shim or the host,
+    and nothing may write or free wrongly."""
+    valgrind = need_tool("valgrind", why="runs the shim under memcheck")
+    unzipped = extract(fmus["LuffHydraulics"], tmp_path / "fmu")
+    md = read_model_description(str(fmus["LuffHydraulics"]))
+    binary = unzipped / "binaries" / "linux64" / "LuffHydraulics.so"
+    vr, value = _out_of_range_parameter(fmus["LuffHydraulics"])
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME")}
+    env.update(PYTHONMALLOC="malloc", PYTHONPATH=os.pathsep.join(p for p in sys.path if p and os.path.isdir(p)))
+    proc = subprocess.run([valgrind, "--num-callers=40", "--leak-check=no", str(c_host), str(binary),
+                           "file://localhost" + quote(str(unzipped / "resources")) + "/", md.guid,
+                           b"Cr%s%n\xf6".hex(), f"{vr}={value}"], capture_output=True, env=env, timeout=600)
+    out, report = proc.stdout.decode(errors="replace"), proc.stderr.decode(errors="replace")
+    assert proc.returncode == 0 and "instantiate: ok" in out and "step: 2" in out, (out[-2000:], report[-3000:])
+    system = ("libc.so", "vgpreload", "ld-linux", "rtld", "dl-", "libstdc++")
+    ours = []
+    for kind, frames in _valgrind_records(report):
+        first = next((f for f in frames if not any(x in f for x in system)), "")
+        if kind.startswith(("Invalid write", "Invalid free", "Mismatched", "Source and destination")) \
+                or "LuffHydraulics.so" in first or "host_forms_host" in first:
+            ours.append((kind, frames[:8]))
+    assert not ours, ours
+
+
 # ---- the shim's string handling, against Python's, under ASan and UBSan -------------------
 @pytest.fixture(scope="module")
 def strings_check(tmp_path_factory):
@@ -270,6 +373,33 @@ def test_every_uri_form_of_a_folder_decodes_to_the_folder(strings_check):
 def test_a_location_naming_no_local_folder_is_refused_with_why(strings_check, location, why):
     answer, = strings_check([("folder", location.encode())])
     assert answer.startswith("NULL ") and why in answer, answer
+
+
+def test_utf8_checks_and_repairs_as_python_decodes(strings_check):
+    import random
+    rng = random.Random(7)
+    pieces = [bytes([b]) for b in range(1, 256)] + [b"\xed\xa0\x80", b"\xf4\x90\x80\x80", b"\xe0\x80\x80",
+                                                    b"\xc0\xaf", b"\xf0\x9f\x98\x80", b"\xe2\x82\xac", b"\xc3\xa9"]
+    samples = [b"Kran_Gr\xf6\xdfe", b"ok\xe2\x82", b"\xff", b""] + [
+        b"".join(rng.choice(pieces) for _ in range(rng.randint(1, 8))) for _ in range(3000)]
+    cases = [("valid", s) for s in samples] + [("repair", s) for s in samples]
+    answers = strings_check(cases)
+    valid, repaired = answers[:len(samples)], answers[len(samples):]
+    for s, v, r in zip(samples, valid, repaired):
+        try:
+            s.decode("utf-8")
+            strict = "1"
+        except UnicodeDecodeError:
+            strict = "0"
+        assert v == strict, (s, v)
+        assert r == s.decode("utf-8", errors="replace").encode("utf-8").hex(), (s, r)
+
+
+def test_percent_escaping_prints_the_message_through_printf(strings_check):
+    samples = [b"", b"%", b"%%", b"100% sure", b"Cr%s%s%s%s%n%n", b"%20%25%", "Gr\u00f6\u00dfe %d".encode()]
+    for s, answer in zip(samples, strings_check([("escape", s) for s in samples])):
+        escaped = bytes.fromhex(answer)
+        assert escaped == s.replace(b"%", b"%%"), (s, escaped)
 
 
 def test_a_folder_pythonfmu_cannot_read_is_named_with_why(strings_check, tmp_path):

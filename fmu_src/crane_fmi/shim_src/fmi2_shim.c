@@ -18,7 +18,8 @@
  *    host without Python needs no LD_PRELOAD (pythonfmu's library does not link
  *    libpython, and numpy's extension modules look its symbols up globally);
  *  - pythonfmu gets the resource folder as a path it can read (any valid file URI,
- *    host_strings.c), or the instance is refused with NULL.
+ *    host_strings.c) and the instance name as UTF-8, or the instance is refused with
+ *    NULL; the slave's messages reach the host's logger with '%' escaped.
  *
  * crane_fmi/shim_build.py writes shim_config.h, which defines SHIM_LIBPYTHON (the
  * building interpreter's libpython) and SHIM_LIBPYTHON_SONAME (tried where that path
@@ -167,7 +168,8 @@ typedef struct {
 typedef struct {
     fmi2Component inner;            /* pythonfmu's instance */
     fmi2CallbackFunctions cb;       /* the host's callbacks (logger never NULL here) */
-    char name[128];
+    fmi2CallbackFunctions to_inner; /* pythonfmu's: its messages go through forward() */
+    char *name;                     /* the host's instance name, as given */
     int fatal;                      /* pythonfmu answered fmi2Fatal once */
     State **states;                 /* the states handed out for this instance, not yet freed */
     size_t n_states, cap_states;
@@ -210,6 +212,23 @@ static void say(const fmi2CallbackFunctions *cb, const char *instance, fmi2Statu
     cb->logger(cb->componentEnvironment, instance ? instance : "", status,
                status == fmi2Fatal ? "logStatusFatal" : status == fmi2Error ? "logStatusError" : "logStatusWarning",
                msg);
+}
+
+/* pythonfmu's logger: the slave's messages, from Python, on to the host's logger as
+ * text (pythonfmu passes them as the format). env is the instance: pythonfmu passes
+ * the componentEnvironment of the callbacks it was given, the shim's to_inner. */
+static void forward(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                    fmi2String message, ...)
+{
+    const Shim *s = (const Shim *)env;
+    char *escaped;
+    (void)name;                     /* pythonfmu's UTF-8 copy: the host gets its own */
+    if (!s)
+        return;
+    escaped = hs_percent_escaped(message);
+    s->cb.logger(s->cb.componentEnvironment, s->name, status, category,
+                 escaped ? escaped : "(a message of the FMU was dropped: out of memory)");
+    free(escaped);
 }
 
 static int is_live(const void *c)
@@ -367,24 +386,36 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     Shim *s = calloc(1, sizeof *s);
-    if (!s) {
+    char *utf8_name = hs_utf8_repaired(instanceName);   /* pythonfmu needs UTF-8 */
+    size_t name_size = strlen(instanceName) + 1;
+    if (s)
+        s->name = malloc(name_size);
+    if (!s || !s->name || !utf8_name) {
         say(functions, instanceName, fmi2Error, "%s: out of memory", fn);
-        free(folder);
+        free(folder), free(utf8_name);
+        if (s)
+            free(s->name);
+        free(s);
         return NULL;
     }
+    memcpy(s->name, instanceName, name_size);
     s->cb = *functions;         /* pythonfmu keeps a pointer: give it one that lives as long */
     if (!s->cb.logger)
-        s->cb.logger = silent;  /* pythonfmu would call a NULL logger */
-    snprintf(s->name, sizeof s->name, "%s", instanceName);
-    s->inner = inner_fmi2Instantiate(instanceName, fmuType, fmuGUID, folder, &s->cb, visible, loggingOn);
-    free(folder);                                       /* pythonfmu keeps a copy */
+        s->cb.logger = silent;
+    s->to_inner = s->cb;
+    s->to_inner.logger = forward;
+    s->to_inner.componentEnvironment = s;
+    s->inner = inner_fmi2Instantiate(utf8_name, fmuType, fmuGUID, folder, &s->to_inner, visible, loggingOn);
+    free(folder), free(utf8_name);                      /* pythonfmu keeps copies */
     if (!s->inner) {
+        free(s->name);
         free(s);
         return NULL;
     }
     if (!register_instance(s)) {
         say(functions, instanceName, fmi2Error, "%s: out of memory", fn);
         inner_fmi2FreeInstance(s->inner);
+        free(s->name);
         free(s);
         return NULL;
     }
@@ -415,6 +446,7 @@ void fmi2FreeInstance(fmi2Component c)
         free(s->memo[i].vr);
     fast_drop(&s->fast);            /* the slave goes: nothing to hand back */
     inner_fmi2FreeInstance(s->inner);
+    free(s->name);
     free(s);
 }
 

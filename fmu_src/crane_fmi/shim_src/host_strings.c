@@ -210,6 +210,40 @@ int hs_utf8_valid(const char *s)
     return 1;
 }
 
+char *hs_utf8_repaired(const char *s)
+{
+    const unsigned char *p = (const unsigned char *)(s ? s : "");
+    char *out = malloc(3 * strlen((const char *)p) + 1), *o = out;     /* each byte at most U+FFFD */
+    int valid;
+    if (!out)
+        return NULL;
+    while (*p) {
+        size_t n = utf8_sequence(p, &valid);
+        if (valid)
+            memcpy(o, p, n), o += n;
+        else
+            memcpy(o, "\xEF\xBF\xBD", 3), o += 3;
+        p += n;
+    }
+    *o = '\0';
+    return out;
+}
+
+char *hs_percent_escaped(const char *s)
+{
+    const char *p = s ? s : "";
+    char *out = malloc(2 * strlen(p) + 1), *o = out;
+    if (!out)
+        return NULL;
+    for (; *p; p++) {
+        if (*p == '%')
+            *o++ = '%';
+        *o++ = *p;
+    }
+    *o = '\0';
+    return out;
+}
+
 /* 0 if file opens for reading: its first line (up to '\n', as std::getline reads it)
  * in line if line_size > 0; else 1, why written. */
 static int first_line(const char *file, char *line, size_t line_size, char *why, size_t why_size)

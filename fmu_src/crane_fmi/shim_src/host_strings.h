@@ -2,8 +2,10 @@
  * take (crane_fmi/pythonfmu_compat.py lists the wrapper's behaviours):
  *  - it strips only "file://" from fmuResourceLocation and decodes only "%20", then
  *    reads slavemodule.txt there and calls a NULL class when that fails;
- *  - it builds Python strings from the folder with PyUnicode_FromString and
- *    Py_BuildValue("s"), which fail on bytes that are not UTF-8 (and then crashes).
+ *  - it builds Python strings from the instance name and the folder with
+ *    Py_BuildValue("s"), which fails on bytes that are not UTF-8 (and then crashes);
+ *  - it passes the slave's messages to the host's logger, which may treat them as
+ *    printf formats (FMI 2.0, 2.1.5).
  * No state: every result is malloc'd (the caller frees it) or written to the caller's
  * buffer. */
 #ifndef HOST_STRINGS_H
@@ -24,5 +26,12 @@ int hs_unreadable_for_pythonfmu(const char *folder, char *why, size_t why_size);
 /* 1 if s is UTF-8 as Python's strict decoder reads it (no overlong forms, no
  * surrogates, nothing above U+10FFFF), else 0. */
 int hs_utf8_valid(const char *s);
+
+/* s with each maximal ill-formed UTF-8 subsequence replaced by U+FFFD, as Python's
+ * bytes.decode("utf-8", "replace"); NULL if out of memory. */
+char *hs_utf8_repaired(const char *s);
+
+/* s with every '%' doubled (a printf format that prints s); NULL if out of memory. */
+char *hs_percent_escaped(const char *s);
 
 #endif
