@@ -46,8 +46,7 @@ def main(argv=None) -> int:
         t1 = time.perf_counter()
         recs, outputs = lib.run_cases(fmus, cases, tmp)
         t2 = time.perf_counter()
-        mismatches = [m for a, b in zip(recs["pythonfmu"], recs["standalone"])
-                      for m in lib.compare_calls(a, b, lib.INSTANCE)]
+        mismatches, round_off = lib.case_mismatches(cases, recs)
         worst, over, beyond = lib.judge_outputs(fmus["standalone"], cases, outputs, tmp, TWIN_FACTOR)
         t3 = time.perf_counter()
     steps = sum(len(c["steps"]) for c in cases)
@@ -59,7 +58,8 @@ def main(argv=None) -> int:
     print(f"{len(cases)} random sets (seed {args.seed}), {steps} communication steps: both flavours "
           f"{t2 - t1:.1f} s, twins of the {len(over)} sets over {lib.TOLERANCE:g} {t3 - t2:.1f} s")
     print("  outcomes: " + ", ".join(f"{k} {v}" for k, v in outcome.most_common()))
-    print(f"  calls whose status or messages differ: {len(mismatches)}")
+    print(f"  calls whose status or messages differ: {len(mismatches)}; refused starts whose refusal (no "
+          f"equilibrium / load below the ground) the Python reference changes within 4 ulp: {round_off or 'none'}")
     for m in mismatches[:5]:
         print("    " + m[:400])
     print("  worst deviation over scale per family:")

@@ -260,6 +260,76 @@ def compare_calls(py, sa, instance):
 ENERGY_EXCHANGED = ("energy.kinetic", "energy.dissipated", "energy.input")
 
 
+#: a start the statics refuse: the load below the ground (the rope length's ParameterError,
+#: judged from the equilibrium) or no equilibrium found
+REFUSED_START = re.compile(r"initialization failed: (EquilibriumError|ParameterError): ")
+
+
+def start_refusal(record):
+    """The exception class of the start the record's fmi2ExitInitializationMode refused in
+    the statics, or None."""
+    for fname, _, messages in record["calls"]:
+        if fname == "fmi2ExitInitializationMode":
+            hits = [REFUSED_START.search(m) for s, m in messages if s == 3]
+            if hits and hits[0]:
+                return hits[0].group(1)
+    return None
+
+
+def reference_starts(parameters: dict, ulps: int = 4) -> set:
+    """The Python reference's outcomes ("ok" or the exception's class) of the start with
+    every Real parameter given moved by -ulps .. ulps units in its last place (within
+    its range). Where Newton stalls (a load pressed into the ground, a crane on the edge
+    of tipping) the statics' fallback reaches an equilibrium or not by round-off: its
+    first step already differs in the last bits between numpy's LAPACK and the C's LU."""
+    from truck_crane.parameters import PARAMETERS
+    from truck_crane.simulator import CraneSimulator
+    out = set()
+    for k in range(-ulps, ulps + 1):
+        moved = {}
+        for name, value in parameters.items():
+            p = PARAMETERS.get(name)
+            if p is not None and p.type == "Real" and isinstance(value, float) and math.isfinite(value):
+                x = value
+                for _ in range(abs(k)):
+                    x = float(np.nextafter(x, math.inf if k > 0 else -math.inf))
+                value = x if p.min <= x <= p.max else value
+            moved[name] = value
+        try:
+            CraneSimulator(moved).initialize(0.0)
+            out.add("ok")
+        except Exception as exc:            # the refusal is what is asked for
+            out.add(type(exc).__name__)
+    return out
+
+
+def round_off_refusal(py, sa, parameters) -> bool:
+    """True if both flavours refused the start in the statics, with other messages, the
+    same statuses, and the standalone's refusal is one the Python reference gives within
+    a few ulp of the parameters (reference_starts)."""
+    a, b = start_refusal(py), start_refusal(sa)
+    if a is None or b is None:
+        return False
+    if [c[0] for c in py["calls"]] != [c[0] for c in sa["calls"]]:
+        return False
+    if [effective_status(c) for c in py["calls"]] != [c[1] for c in sa["calls"]]:
+        return False
+    return b in reference_starts(parameters)
+
+
+def case_mismatches(cases, recs):
+    """(differences of calls, names of the cases whose only difference is a refused start
+    that is round-off in the reference: round_off_refusal)."""
+    out, round_off = [], []
+    for case, py, sa in zip(cases, recs["pythonfmu"], recs["standalone"]):
+        differences = compare_calls(py, sa, INSTANCE)
+        if differences and round_off_refusal(py, sa, case.get("parameters", {})):
+            round_off.append(case["name"])
+        else:
+            out += differences
+    return out, round_off
+
+
 def scales(rows: np.ndarray) -> np.ndarray:
     """Each output's scale over one run: tests/test_native_sim.scales (the largest
     magnitude of the quantity it is a component of; 1 where it stays 0), and one scale

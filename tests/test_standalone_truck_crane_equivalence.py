@@ -22,9 +22,10 @@ at least 1/TWIN_FACTOR as much as the flavours do. The signals this concerns are
 rates of the soft modes (qd[0..6], qd[13], qd[14], qd[17]) and the drive torques that
 follow them (bench/bench_standalone_truck_crane.py prints the figures of 1,000 sets).
 """
-from standalone_truck_crane_lib import (INSTANCE, TOLERANCE, compare_calls, crane_fmus, deviations,  # noqa: F401
-                                        family_table, flavour_dirs, judge_outputs, logged_sub_step_warnings,
-                                        random_cases, run_cases, scenario_cases, sub_step_warnings)
+from standalone_truck_crane_lib import (INSTANCE, TOLERANCE, case_mismatches, compare_calls, crane_fmus,  # noqa
+                                        deviations, family_table, flavour_dirs, judge_outputs,
+                                        logged_sub_step_warnings, random_cases, run_cases, scenario_cases,
+                                        sub_step_warnings)
 
 #: random sets in this test (bench/bench_standalone_truck_crane.py runs 1,000 and more)
 RANDOM_CASES = 120
@@ -55,15 +56,20 @@ def test_every_shipped_scenario_gives_the_same_statuses_messages_and_outputs(cra
 def test_random_parameter_and_input_sets_give_the_same_statuses_messages_and_outputs(crane_fmus, tmp_path):
     cases = random_cases(RANDOM_CASES)
     recs, outputs = run_cases(crane_fmus, cases, tmp_path)
-    mismatches = _mismatches(recs)
+    mismatches, round_off = case_mismatches(cases, recs)
     worst, over, beyond = judge_outputs(crane_fmus["standalone"], cases, outputs, tmp_path, TWIN_FACTOR)
     assert not mismatches, f"{len(mismatches)} differences, first: " + "\n".join(mismatches[:3])
+    # a start the statics refuse either way, whose refusal (no equilibrium, or the load
+    # below the ground) the Python reference itself changes within 4 ulp: none in
+    # 1,000 sets of the bench, at most a few
+    assert len(round_off) <= 0.02 * len(cases), round_off
     assert sub_step_warnings(recs["standalone"]) == logged_sub_step_warnings(recs["stderr"]["pythonfmu"])
     table = family_table(worst)
     print(f"\n{len(cases)} random sets: worst deviation over scale per family: "
           + ", ".join(f"{f} {w:.2g} ({s})" for f, w, s in table)
           + f"; {len(over)} sets over {TOLERANCE:g}, flavour/twin at most "
-          + (f"{max(d / t for _, d, t in over):.2g}" if over else "-"))
+          + (f"{max(d / t for _, d, t in over):.2g}" if over else "-")
+          + f"; refused starts whose refusal is round-off in the reference: {round_off or 'none'}")
     assert not beyond, beyond
     assert len(over) <= 0.2 * len(cases), over
     # the sets reach what they are for: refused parameters, refused steps (tipping), end
