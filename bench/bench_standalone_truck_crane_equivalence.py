@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import standalone_truck_crane_lib as lib  # noqa: E402
 
-TWIN_FACTOR = 4.0
+TWIN_FACTOR = 10.0
 
 
 def main(argv=None) -> int:
@@ -79,6 +79,8 @@ def main(argv=None) -> int:
         print(f"  sets over {lib.TOLERANCE:g}: {len(over)} ({100 * len(over) / len(cases):.1f} %); flavour / twin "
               f"deviation: median {ratios[len(ratios) // 2]:.2g}, max {ratios[-1]:.2g} (rule: <= {TWIN_FACTOR:g})")
         print("  largest: " + "; ".join(f"{n} {d:.2g} (twin {t:.2g})" for n, d, t in sorted(over, key=lambda o: -o[1])[:5]))
+        print("  largest over twin: " + "; ".join(f"{n} {d:.2g} (twin {t:.2g})" for n, d, t in
+                                                sorted(over, key=lambda o: -o[1] / max(o[2], 1e-300))[:3]))
     print(f"  beyond the rule: {beyond or 'none'}")
     return 1 if mismatches or beyond else 0
 

@@ -16,11 +16,13 @@ up to 1e-9 of its largest entry when the static start moves by a few units in th
 place (tests/test_native_start.py), and the C start and the Python start differ by that
 much. The Python reference started from the C's static start deviates from itself by as
 much as the flavours do (measured: 1.6e-9 .. 3.2e-7 in the cases over 1e-9). There the
-test holds the flavours to the run's own round-off sensitivity: a twin of the standalone
-run whose start positions are moved by -2 .. 2 ulp (through an FMU state) must deviate
-at least 1/TWIN_FACTOR as much as the flavours do. The signals this concerns are the
-rates of the soft modes (qd[0..6], qd[13], qd[14], qd[17]) and the drive torques that
-follow them (bench/bench_standalone_truck_crane.py prints the figures of 1,000 sets).
+test holds the flavours to the run's own round-off sensitivity: twins of the standalone
+run whose start positions are moved by -2 .. 2 ulp (eight seeds, through an FMU state)
+must deviate at least 1/TWIN_FACTOR as much as the flavours do. In the 1,000 sets of
+bench/bench_standalone_truck_crane_equivalence.py 7.7 % are over 1e-9; the worst signal
+of such a set is the rate of a soft mode (qd[0..8], qd[13], qd[14]: 66 of 77) or the
+slew drive torque that follows one (8), or, in a run that tips over or swings wildly,
+anything (the twins then deviate as much).
 """
 from standalone_truck_crane_lib import (INSTANCE, TOLERANCE, case_mismatches, compare_calls, crane_fmus,  # noqa
                                         deviations, family_table, flavour_dirs, judge_outputs,
@@ -29,8 +31,10 @@ from standalone_truck_crane_lib import (INSTANCE, TOLERANCE, case_mismatches, co
 
 #: random sets in this test (bench/bench_standalone_truck_crane.py runs 1,000 and more)
 RANDOM_CASES = 120
-#: flavour deviation / twin deviation where a run is over TOLERANCE (measured at most 1.2)
-TWIN_FACTOR = 4.0
+#: flavour deviation / twin deviation where a run is over TOLERANCE: the same order of
+#: magnitude (1,000 sets of the bench: median 0.5, at most 3.9; a twin's own deviation
+#: varies over orders of magnitude from seed to seed)
+TWIN_FACTOR = 10.0
 
 
 def _mismatches(recs):
