@@ -188,9 +188,11 @@ def plot_chart(rows, path, capacity=NOMINAL_CAPACITY) -> Path:
     import matplotlib.pyplot as plt
 
     from .plots import DPI
+    from .results_csv import written_atomically
 
     fig = chart_figure(rows, capacity)
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    with written_atomically(path) as tmp:
+        fig.savefig(tmp, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     return Path(path)
 

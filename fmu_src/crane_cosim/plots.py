@@ -52,7 +52,9 @@ def title(what: str, name: str = "") -> str:
 
 
 def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    from .results_csv import written_atomically
+    with written_atomically(path) as tmp:       # a Ctrl-C never leaves half a PNG
+        fig.savefig(tmp, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     return path
 

@@ -6,7 +6,8 @@ charts, SSP runs):
 - Rows are written as they are computed, each flushed as a whole line; a write that
   fails (disk full, file size limit) is cut back to the last whole row and raised as
   :class:`CsvWriteError`.
-- Atomic: the rows go to a temporary file beside the target, renamed onto it once
+- Atomic (the plots too, through :func:`written_atomically`): the rows go to a
+  temporary file beside the target, renamed onto it once
   the first row is on disk.  A run that ends before its first row (an error, a
   Ctrl-C while starting) leaves an earlier file of that name as it was; one that got
   further leaves a valid file of whole rows.  At that rename the files an earlier
@@ -28,6 +29,7 @@ dropped).
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -38,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["CsvWriter", "CsvWriteError", "read_csv", "units_path", "write_units", "read_units", "output_units",
-           "replace_atomically", "temporary_beside"]
+           "replace_atomically", "temporary_beside", "written_atomically"]
 
 
 def units_path(csv_path) -> Path:
@@ -56,11 +58,11 @@ def _umask() -> int:
 _MODE = 0o666 & ~_umask()
 
 
-def temporary_beside(path):
+def temporary_beside(path, suffix=".partial"):
     """(fd, name) of a new temporary file beside ``path``, with the mode ``open`` would
     give ``path`` (mkstemp's are private)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.chmod(tmp, _MODE)
     return fd, tmp
 
@@ -77,6 +79,22 @@ def replace_atomically(path, data: bytes) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+@contextlib.contextmanager
+def written_atomically(path):
+    """Context manager giving a temporary path beside ``path`` (same suffix, so writers
+    that go by it, such as matplotlib's ``savefig``, keep the format) that is renamed
+    onto ``path`` when the block succeeds and removed when it fails."""
+    path = Path(path)
+    fd, tmp = temporary_beside(path, suffix=path.suffix)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _units_json(csv_path, columns: dict) -> bytes:
