@@ -123,7 +123,9 @@ def test_an_interrupted_sweep_writes_the_cases_it_finished(tmp_path, crane_fmu):
     if lines[0] == "interrupted":                          # before the sweep began (imports)
         return
     if "no case finished" in lines[0]:
-        assert not (out / "sweep.csv").exists()           # no stale file left beside the message
+        # an interrupt keeps what was there, and the message says so
+        assert (out / "sweep.csv").read_text() == "an older sweep\n"
+        assert f"the earlier {out / 'sweep.csv'} kept" in lines[0]
     else:
         rows, _ = whole_rows(out / "sweep.csv")
         assert f"{rows} of 60 cases written" in lines[0]

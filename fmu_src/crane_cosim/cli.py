@@ -25,7 +25,7 @@ from . import chart as chart_module
 from . import sweep as sweep_module
 from .fmu_run import FmuFileError, FmuRunError, ensure_fmu, run_scenario_fmu
 from .interrupts import DeferredInterrupt
-from .plots import has_crane_plots, plot_result
+from .plots import RECORDED_PLOT, RESULT_PLOTS, has_crane_plots, plot_result
 from .results_csv import CsvWriteError, CsvWriter, output_units, read_csv
 from .scenario_files import ScenarioFileError, load_scenario
 from .summary import summarize
@@ -139,8 +139,20 @@ def _resolve_scenario_path(text: str) -> Path:
     return path
 
 
+#: what a run writes beside result.csv (and its units file): its plots and, from
+#: ``animate``, its animation; an earlier run's are removed when a run replaces it
+RUN_FILES = tuple(f"{stem}.png" for stem in (*RESULT_PLOTS, RECORDED_PLOT)) + ("result.gif", "result.mp4")
+
+
+def _written(writer) -> str:
+    """Rows and file on disk, and the earlier run's files replaced (for one message line)."""
+    note = writer.replaced_note()
+    return writer.written() + (f"; {note}" if note else "")
+
+
 def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True, verbose=False):
-    """Simulate ``scenario`` writing ``out_dir/result.csv`` row by row; returns (result, csv path)."""
+    """Simulate ``scenario`` writing ``out_dir/result.csv`` row by row (atomically: an
+    earlier run's files stay until the first row); returns (result, csv writer)."""
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {out_dir}: a file, not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -150,7 +162,8 @@ def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True, ve
     if engine == "fmu":
         resolve_parameters(scenario.parameters)           # one-line ParameterError before the build
         fmu = ensure_fmu(fmu, log=lambda m: print(m, file=sys.stderr), verbose=verbose)
-    with CsvWriter(csv_path, names, output_units()) as writer, DeferredInterrupt() as interrupt:
+    with CsvWriter(csv_path, names, output_units(), replaces=RUN_FILES) as writer, \
+            DeferredInterrupt() as interrupt:
         bar = _progress(n, scenario.name, progress)
 
         def on_row(row):                 # a whole row written, then Ctrl-C may end the run
@@ -165,12 +178,12 @@ def run_to_csv(scenario, out_dir: Path, engine: str, fmu=None, progress=True, ve
                 result = run_scenario(scenario, on_row=on_row, progress=lambda total: bar)
         except KeyboardInterrupt:
             interrupt.pending = False
-            raise _Interrupted(csv_path, writer.rows) from None
+            raise _Interrupted(_written(writer)) from None
         except (FmuRunError, SimulationError, EquilibriumError) as exc:
-            raise RunFailed(f"{exc} ({writer.rows} rows written to {csv_path})") from None
+            raise RunFailed(f"{exc} ({_written(writer)})") from None
         finally:
             bar.close()
-    return result, csv_path
+    return result, writer
 
 
 class RunFailed(Exception):
@@ -178,8 +191,7 @@ class RunFailed(Exception):
 
 
 class _Interrupted(Exception):
-    def __init__(self, path, rows):
-        super().__init__(f"{rows} rows written to {path}")
+    """Ctrl-C during a run: one line naming what is on disk, exit status 130."""
 
 
 def cmd_demo(args) -> int:
@@ -188,11 +200,26 @@ def cmd_demo(args) -> int:
     t0 = time.perf_counter()
     out = Path(args.out)
     scenario = scenarios.table1_case(1)
-    result, csv_path = run_to_csv(scenario, out, "fmu", args.fmu, not args.no_progress, args.verbose)
+    result, writer = run_to_csv(scenario, out, "fmu", args.fmu, not args.no_progress, args.verbose)
     print(f"demo: {scenario.description}, {scenario.duration:g} s through the TruckCrane FMU")
-    pngs = _summary_and_plots(scenario, result, out)
-    print(f"wrote {csv_path} and {len(pngs)} plots to {out}/ in {time.perf_counter() - t0:.1f} s")
+    pngs = _after_run(writer, lambda: _summary_and_plots(scenario, result, out))
+    print(f"wrote {writer.path} and {len(pngs)} plots to {out}/ in {time.perf_counter() - t0:.1f} s")
+    _print_replaced(writer)
     return 0
+
+
+def _after_run(writer, make):
+    """``make()`` (summary, plots) once the run's CSV is whole; a Ctrl-C there says so."""
+    try:
+        return make()
+    except KeyboardInterrupt:
+        raise _Interrupted(f"{writer.written()} (the whole run), not all plots") from None
+
+
+def _print_replaced(writer) -> None:
+    note = writer.replaced_note()
+    if note:
+        print(note)
 
 
 def _summary_and_plots(scenario, result, out, plots=True) -> list:
@@ -214,11 +241,12 @@ def cmd_run(args) -> int:
     scenario = load_scenario(_resolve_scenario_path(args.scenario))
     out = Path(args.out)
     t0 = time.perf_counter()
-    result, csv_path = run_to_csv(scenario, out, args.engine, args.fmu, not args.no_progress, args.verbose)
+    result, writer = run_to_csv(scenario, out, args.engine, args.fmu, not args.no_progress, args.verbose)
     print(f"{scenario.name}: {len(result)} rows, t = 0 .. {result['time'][-1]:g} s ({args.engine} engine)")
-    pngs = _summary_and_plots(scenario, result, out, plots=not args.no_plots)
-    print(f"wrote {csv_path}" + (f" and {len(pngs)} plots" if pngs else "")
+    pngs = _after_run(writer, lambda: _summary_and_plots(scenario, result, out, plots=not args.no_plots))
+    print(f"wrote {writer.path}" + (f" and {len(pngs)} plots" if pngs else "")
           + f" in {time.perf_counter() - t0:.1f} s")
+    _print_replaced(writer)
     return 0
 
 

@@ -349,14 +349,21 @@ RESULT_UNITS = {
 }
 
 
-def write_table(rows, path) -> Path:
+#: what a sweep writes beside sweep.csv (and its units file): plots.plot_sweep's plots;
+#: an earlier sweep's are removed when a sweep replaces it
+SWEEP_FILES = ("tipping_load.png", "rated_load_chart.png", "min_dynamic_support.png")
+
+
+def write_table(rows, path) -> CsvWriter:
+    """``rows`` as the sweep table at ``path`` (atomically, with its units file); the
+    closed writer (:meth:`~crane_cosim.results_csv.CsvWriter.replaced_note`)."""
     names = list(rows[0])
     units = {n: (PARAMETERS[n].unit, PARAMETERS[n].description) for n in names if n in PARAMETERS}
     units.update(RESULT_UNITS)
-    with CsvWriter(path, names, units) as w:
+    with CsvWriter(path, names, units, replaces=SWEEP_FILES) as w:
         for r in rows:
             w.write([r[n] for n in names])
-    return Path(path)
+    return w
 
 
 # ------------------------------------------------------------------------ command line
@@ -430,23 +437,35 @@ def main_sweep(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out {out}: a file, not a folder")
-    (out / "sweep.csv").unlink(missing_ok=True)    # never an older result beside a failed sweep
+    csv_path = out / "sweep.csv"
     try:
         rows = run_sweep(cases, fmu, scheduler=args.scheduler, n_workers=args.workers, serial=args.serial,
                          progress=not args.no_progress, lift_duration=duration, hoist_speed=speed)
     except SweepStopped as stop:
-        where = write_table(stop.rows, out / "sweep.csv") if stop.rows else None
-        kept = f"{len(stop.rows)} of {stop.total} cases written to {where}" if where else "no case finished"
+        # the finished cases replace an earlier sweep (and its plots); none finished: it stays
+        if stop.rows:
+            note = write_table(stop.rows, csv_path).replaced_note()
+            kept = f"{len(stop.rows)} of {stop.total} cases written to {csv_path}" + (f"; {note}" if note else "")
+        else:
+            kept = "no case finished" + (f"; the earlier {csv_path} kept" if csv_path.exists() else "")
         if isinstance(stop.cause, KeyboardInterrupt):
             print(f"interrupted: {kept}", file=sys.stderr)
             return 130
         print(f"error: {stop.cause} ({kept})", file=sys.stderr)
         return 1
     wall = time.perf_counter() - t0
-    csv_path = write_table(rows, out / "sweep.csv")
-    pngs = plot_sweep(table_array(rows), out)
+    try:
+        with DeferredInterrupt():           # the table whole, then a Ctrl-C may end the sweep
+            writer = write_table(rows, csv_path)
+        pngs = plot_sweep(table_array(rows), out)
+    except KeyboardInterrupt:
+        print(f"interrupted: {len(rows)} of {len(rows)} cases written to {csv_path} (the whole sweep), "
+              "not all plots", file=sys.stderr)
+        return 130
     print(f"sweep: {len(rows)} cases in {wall:.1f} s ({len(rows) / wall:.2f} cases/s)")
     for line in case_warnings(rows):
         print("  " + line)
     print(f"wrote {csv_path} and {len(pngs)} plots to {out}/")
+    if writer.replaced_note():
+        print(writer.replaced_note())
     return 0
