@@ -18,6 +18,7 @@ from __future__ import annotations
 import ctypes
 import json
 import os
+import shutil
 import sys
 
 import numpy as np
@@ -169,5 +170,8 @@ if __name__ == "__main__":
     main(sys.argv[1:])
     sys.stdout.flush()
     # pythonfmu's library aborts now and then when a process that loaded it shuts down
-    # (tests/standalone_driver.py): every case ran (the "end" record), skip the shutdown
+    # (tests/standalone_driver.py): every case ran (the "end" record), skip the shutdown,
+    # and with it the atexit removal of the extractions: removed here
+    if helper._EXTRACTED:
+        shutil.rmtree(helper._EXTRACTED, ignore_errors=True)
     os._exit(0)
