@@ -1,4 +1,5 @@
-"""CraneController FMU: validation, load-moment limiter, luff PI on a first-order plant."""
+"""CraneController FMU: validation, rated capacity limiter, stability guard, luff PI on a
+first-order plant."""
 import math
 
 import numpy as np
@@ -48,6 +49,27 @@ def test_disabled_limiter_never_blocks(fmu):
     r = simulate_fmu(fmu, stop_time=1.0, output_interval=0.01, start_values=start,
                      output=["hoist.speed_cmd", "limiter.active"])
     assert not r["limiter.active"].any() and np.all(r["hoist.speed_cmd"] == 0.5)
+
+
+@pytest.mark.parametrize("utilization, cut", [(0.95, False), (1.05, True)])
+def test_rated_capacity_limiter_from_the_rope_force(fmu, utilization, cut):
+    from crane_parts import rated_capacity
+    from crane_parts.rated_load_chart import GRAVITY, HOOK_MASS
+    # tyres, boom 11 m at 0.9 rad, slewed 1 rad from the rear
+    rated = rated_capacity.rated_load(1, 11.0, 0.9, 1.0)
+    start = dict(HOIST_UP, **{f"S{i}.force": 1e5 for i in range(4)}, **{
+        "limiter.support_mode": 1, "boom.length": 11.0, "luff.angle": 0.9, "luff.profile_v1": 0.9,
+        "luff.profile_v2": 0.9, "luff.profile_v3": 0.9, "luff.profile_v4": 0.9, "slew.angle": 1.0,
+        "rope.force": (utilization * rated + HOOK_MASS) * GRAVITY})
+    r = simulate_fmu(fmu, stop_time=1.0, output_interval=0.01, start_values=start,
+                     output=["hoist.speed_cmd", "limiter.utilization", "limiter.rated_load", "limiter.load",
+                             "limiter.warning", "limiter.cutoff", "limiter.active", "limiter.stability_trip"])
+    assert r["limiter.rated_load"][-1] == pytest.approx(rated, rel=1e-12)
+    assert r["limiter.load"][-1] == pytest.approx(utilization * rated, rel=1e-9)
+    assert r["limiter.utilization"][-1] == pytest.approx(utilization, rel=1e-9)
+    assert r["limiter.warning"][-1] and not r["limiter.stability_trip"].any()
+    assert bool(r["limiter.cutoff"][-1]) is cut and bool(r["limiter.active"][-1]) is cut
+    assert r["hoist.speed_cmd"][-1] == (0.0 if cut else 0.5)
 
 
 @pytest.mark.parametrize("mode", [1, 2])

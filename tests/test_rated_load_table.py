@@ -30,6 +30,10 @@ def _bisection_step(mode):
     return chart.DEFAULT_PERCENT[mode] / 100.0 * 5.0
 
 
+def test_the_c_region_holds_the_python_tables_numbers():
+    assert generator.c_is_current(), f"the C region differs from crane_parts/rated_load_chart.py: {STALE}"
+
+
 def test_the_python_table_is_its_generators_rendering():
     # no hand edits; hook mass and gravity as the crane's parameters have them now
     rendered = generator.render_python({"rated": table.RATED, "radius": table.RADIUS})

@@ -130,7 +130,12 @@ def controller_random_case(rng, k):
         "limiter.enabled": bool(rng.random() < 0.8), "limiter.threshold_fraction": float(rng.uniform(0, 0.4)),
         "limiter.ramp_time": _log_uniform(rng, 0.01, 2.0), "limiter.dynamic_allowance": float(rng.uniform(0, 0.3)),
         "limiter.release_margin": float(rng.uniform(0, 0.3)),
-        "limiter.release_filter_time": _log_uniform(rng, 0.01, 10.0)})
+        "limiter.release_filter_time": _log_uniform(rng, 0.01, 10.0),
+        "limiter.support_mode": int(rng.integers(2)), "limiter.warning_level": float(rng.uniform(0.5, 1.0)),
+        "limiter.cutoff_level": float(rng.uniform(0.8, 1.3)), "limiter.cutoff_hysteresis": float(rng.uniform(0, 0.2)),
+        "limiter.slowdown": 1.0 if rng.random() < 0.5 else _log_uniform(rng, 0.01, 1.0),
+        "limiter.load_filter_time": _log_uniform(rng, 0.01, 2.0), "limiter.hook_mass": float(rng.uniform(0, 500)),
+        "limiter.gravity": float(rng.uniform(9.0, 10.5)), "limiter.stability_guard": bool(rng.random() < 0.7)})
     if rng.random() < 0.03:
         table = crane_controller.TABLE
         v = table[int(rng.choice([i for i, v in enumerate(table) if v.causality == "parameter"
@@ -146,9 +151,23 @@ def controller_random_case(rng, k):
             supports[:] = 0.0
         inputs = {"luff.angle": float(rng.uniform(-0.3, 1.3)), "slew.rate": float(rng.uniform(-0.3, 0.3))}
         inputs.update({f"S{i}.force": float(supports[i]) for i in range(4)})
+        inputs.update(_rated_capacity_inputs(rng, params, inputs["luff.angle"]))
         steps.append([float(rng.choice([1e-3, 0.01, 0.05, 0.2])), inputs])
     start = 0.0 if rng.random() < 0.7 else float(rng.uniform(0.0, 1.0))
     return {"name": f"random{k}", "parameters": params, "start": start, "steps": steps}
+
+
+def _rated_capacity_inputs(rng, params, luff_angle):
+    """Slew angle, boom length and a rope force at a utilization of 0 to 1.5 of the chart
+    (beyond its grid at times, and now and then a negative or a zero force)."""
+    from crane_parts import rated_capacity
+    slew = float(rng.uniform(-7.0, 7.0) if rng.random() < 0.9 else rng.uniform(-100.0, 100.0))
+    length = float(rng.uniform(6.0, 20.0))
+    rated = rated_capacity.rated_load(int(params["limiter.support_mode"]) % 2, length, luff_angle, slew)
+    force = (rated * rng.uniform(0.0, 1.5) + params["limiter.hook_mass"]) * params["limiter.gravity"]
+    if rng.random() < 0.05:
+        force = float(rng.choice([0.0, -1e4]))
+    return {"slew.angle": slew, "boom.length": length, "rope.force": float(force)}
 
 
 HOIST_UP = {f"hoist.profile_v{k}": 0.5 for k in range(1, 5)}
@@ -179,8 +198,11 @@ def controller_scenarios():
         for k in range(600):       # a crane whose boom follows slowly and whose supports dip
             t = 0.01 * k
             dip = 1.0 - 0.9 * math.exp(-((t - 3.0) / 0.8) ** 2)
+            # and whose rope force climbs through the rated load of the chart and back
             steps.append([0.01, {"luff.angle": 0.6 + 0.1 * math.sin(0.5 * t), "slew.rate": 0.02 * math.sin(t),
-                                 "S0.force": 9e4 * dip, "S1.force": 1.1e5, "S2.force": 1.2e5, "S3.force": 8e4}])
+                                 "S0.force": 9e4 * dip, "S1.force": 1.1e5, "S2.force": 1.2e5, "S3.force": 8e4,
+                                 "slew.angle": 0.3 * math.sin(0.4 * t), "boom.length": 12.0 + t,
+                                 "rope.force": 6e4 * (1.0 + math.sin(0.6 * t))}])
         out.append({"name": f"ssp_{system}_{name}", "parameters": {e[0]: e[2] for e in entries}, "steps": steps})
     return out
 
@@ -244,4 +266,10 @@ def test_both_flavours_give_the_same_statuses_messages_and_outputs(flavours, nam
         assert sum("pressure iteration did not converge" in m for m in messages) >= 5
     else:
         assert sum(r["outputs"][-1] is not None and r["outputs"][-1][-1] == 1.0 for r in py) >= 100  # limiter on
+        # the rated capacity limiter's states, each reached in many cases
+        for flag in ("limiter.warning", "limiter.cutoff", "limiter.stability_trip"):
+            k = outputs.index(flag)
+            assert sum(any(o is not None and o[k] == 1.0 for o in r["outputs"]) for r in py) >= 100, flag
+        slowed = outputs.index("limiter.factor")
+        assert sum(any(o is not None and 0.0 < o[slowed] < 1.0 for o in r["outputs"]) for r in py) >= 100
     assert sum(r["outputs"][-1] is not None for r in py) > 0.8 * len(cases)
