@@ -189,29 +189,20 @@ class FmuSession:
             groups.setdefault(variable.type, []).append((position, name, variable.valueReference))
         return groups
 
-    def _getter(self, type_name):
-        if type_name == "Real":
-            return "fmi2GetReal", self.slave.getReal
-        if type_name in ("Integer", "Enumeration"):
-            return "fmi2GetInteger", self.slave.getInteger
-        if type_name == "Boolean":
-            return "fmi2GetBoolean", self.slave.getBoolean
-        return "fmi2GetString", lambda refs: [t.decode() for t in self.slave.getString(refs)]
-
-    def _setter(self, type_name):
-        if type_name == "Real":
-            return "fmi2SetReal", self.slave.setReal
-        if type_name in ("Integer", "Enumeration"):
-            return "fmi2SetInteger", self.slave.setInteger
-        if type_name == "Boolean":
-            return "fmi2SetBoolean", self.slave.setBoolean
-        return "fmi2SetString", lambda refs, values: self.slave.setString(refs, [v.encode() for v in values])
+    def _access(self, type_name, direction):
+        """(FMI function name, fmpy method) that gets or sets variables of ``type_name``."""
+        kind = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}.get(
+            type_name, "String")
+        method = getattr(self.slave, f"{direction}{kind}")
+        if kind == "String" and direction == "get":     # fmpy gets bytes (and encodes what it sets)
+            return "fmi2GetString", lambda refs: [text.decode() for text in method(refs)]
+        return f"fmi2{direction.capitalize()}{kind}", method
 
     def get(self, names) -> dict:
         """``{name: value}`` of the named variables (typed)."""
         values = {}
         for type_name, entries in self._grouped(names).items():
-            call, get = self._getter(type_name)
+            call, get = self._access(type_name, "get")
             read = self._call(call, get, [reference for _, _, reference in entries])
             values.update({name: value for (_, name, _), value in zip(entries, read)})
         return values
@@ -219,14 +210,14 @@ class FmuSession:
     def set(self, values: dict):
         """Set variables from a ``{name: value}`` dict (values converted to their type)."""
         for type_name, entries in self._grouped(list(values)).items():
-            call, put = self._setter(type_name)
+            call, put = self._access(type_name, "set")
             self._call(call, put, [reference for _, _, reference in entries],
                        [_typed(type_name, values[name]) for _, name, _ in entries])
 
     def reader(self, names):
         """A function returning the values of ``names`` as floats, in that order (one
         FMI call per type; for the outputs read after every step)."""
-        groups = [(self._getter(t), [r for _, _, r in e], [p for p, _, _ in e])
+        groups = [(self._access(t, "get"), [r for _, _, r in e], [p for p, _, _ in e])
                   for t, e in self._grouped(names).items()]
         count = len(names)
 
@@ -240,7 +231,7 @@ class FmuSession:
 
     def writer(self, names):
         """A function setting ``names`` from a sequence of values in that order."""
-        groups = [(t, self._setter(t), [r for _, _, r in e], [p for p, _, _ in e])
+        groups = [(t, self._access(t, "set"), [r for _, _, r in e], [p for p, _, _ in e])
                   for t, e in self._grouped(names).items()]
 
         def write(values):
