@@ -8,7 +8,6 @@ file, parameter, options; one ``error:`` line on stderr), 1 a failure during a r
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import time
 from pathlib import Path

@@ -143,10 +143,6 @@ class CraneFmu:
         self._read_outputs = self.session.reader(OUT_NAMES)     # Booleans as 0.0/1.0
         atexit.register(self.close)
 
-    def errors(self) -> list:
-        """Messages the FMU logged with status error or worse since the last reset."""
-        return self.session.errors()
-
     def reset(self):
         """fmi2Reset unless the instance is fresh."""
         if self._fresh:
@@ -166,10 +162,6 @@ class CraneFmu:
         if inputs is not None:
             inputs.apply(0.0)
         session.exit_initialization_mode()
-
-    def outputs(self) -> np.ndarray:
-        """All outputs in ``truck_crane.signals.OUTPUTS`` order (Booleans as 0.0/1.0)."""
-        return np.asarray(self._read_outputs(), dtype=float)
 
     def simulate(self, scenario, on_row=None, progress=None, interrupt=None) -> np.ndarray:
         """:func:`run_scenario_fmu` on this instance."""

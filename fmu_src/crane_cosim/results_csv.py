@@ -250,10 +250,6 @@ class CsvWriter:
         if not self._committed:
             self._commit()
 
-    def write_array(self, result: np.ndarray) -> None:
-        for row in np.column_stack([result[n].astype(float) for n in self.names]):
-            self.write(row)
-
     def written(self) -> str:
         """What is on disk, for a message: rows and file, or that an earlier file was kept."""
         if self._committed:

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from truck_crane import stability
-from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameters
+from truck_crane.parameters import PARAMETERS, resolve_parameters
 from truck_crane.scenarios import HOIST_SPEED, HOIST_START
 from truck_crane.statics import EquilibriumError
 
@@ -199,11 +199,6 @@ def dynamic_lift(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SP
             raise LiftTipped(str(stopped), refused.messages) from None
         raise stopped from None
     return float(watch.smin), bool(watch.lifted), watch.clear_at
-
-
-def dynamic_min_support(fmu, params: dict, duration=LIFT_DURATION, hoist_speed=HOIST_SPEED, h=STEP):
-    """(min support load [N], any support lifted) of :func:`dynamic_lift`."""
-    return dynamic_lift(fmu, params, duration, hoist_speed, h)[:2]
 
 
 def evaluate_case(params: dict, fmu_path, lift_duration=LIFT_DURATION, hoist_speed=HOIST_SPEED) -> dict:
