@@ -31,7 +31,8 @@ FMI2_FUNCTIONS = {
     "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
     "fmi2GetBooleanStatus", "fmi2GetStringStatus"}
 MODEL_SOURCES = {"LuffHydraulics": "luff_hydraulics.c", "CraneController": "crane_controller.c"}
-LAYER = ["fmu_layer.c", "fmu_layer_config.h", "fmu_model.h", "fmu_state.c", "fmu_state.h", "fmu_text.c", "fmu_text.h"]
+LAYER = ["fmu_layer.c", "fmu_layer_config.h", "fmu_model.h", "fmu_registry.c", "fmu_registry.h", "fmu_state.c",
+         "fmu_state.h", "fmu_text.c", "fmu_text.h"]
 
 
 def _extract(fmu, into):

@@ -226,3 +226,25 @@ def test_a_c_host_with_null_pointers_a_printf_logger_fuzzed_states_and_threads(f
     # eight threads at once, each the same as the run alone
     assert "threads 24 identical 24" in lines and lines[-1] == "failures 0"
     assert "fmi2DoStep: refused: the instance (fmi2Component) is NULL" in proc.stderr
+
+
+def test_instance_pointers_it_did_not_hand_out_are_refused_untouched(flavour_dirs, tmp_path):
+    # garbage, readable non-instance heap, freed and another FMU's instances, and FMU
+    # states not handed out: before the layer kept a registry of live instances, the
+    # first garbage pointer (0x10) segfaulted the host
+    sa = flavour_dirs["standalone"]
+    proc = subprocess.run([sys.executable, str(TESTS / "shim_driver.py"), "registry", str(sa / "TruckCrane.fmu"),
+                           str(sa / "LuffHydraulics.fmu")], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=300, env=dict(os.environ, PYTHONPATH=str(ROOT / "fmu_src")))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    records = {r["case"]: r for r in (json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{"))}
+    instance = [r for c, r in records.items() if c.startswith("instance:")]
+    state = [r for c, r in records.items() if c.startswith("state:") and c != "state:valid"]
+    assert len(instance) == 4 * 31 and len(state) == 4 * 5
+    for r in instance + state:
+        assert r["status"] in (3, None) and r["step"] == 0, r          # fmi2Error; None: fmi2FreeInstance
+    # the standalone layer says so on stderr (it has no logger of a live instance to use)
+    assert proc.stderr.count("was not created by this FMU or was freed already; it is left alone") >= 4 * 31
+    valid = records["state:valid"]
+    assert valid["same_handle"] and valid["statuses"] == [0] * 8 and valid["copy_after_free"] is None
+    assert records["after_all"] == dict(case="after_all", finite=True, other_step=0)

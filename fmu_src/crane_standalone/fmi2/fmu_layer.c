@@ -13,7 +13,8 @@
  *  - a step the model cannot do answers fmi2Discard with fmi2Terminated true;
  *  - fmi2Fatal is never answered.
  * The model is reached only through its FmuModel hooks (fmu_model.h). No mutable
- * globals: everything lives in the instance. fmu_layer_config.h is written by the
+ * globals but the locked set of live instances (fmu_registry.c): everything else lives
+ * in the instance. fmu_layer_config.h is written by the
  * builder (crane_standalone.config_header.layer_header) from the Python slave's
  * constants.
  */
@@ -30,6 +31,7 @@
 #include "fmi2Functions.h"
 #include "fmu_layer_config.h"
 #include "fmu_model.h"
+#include "fmu_registry.h"
 #include "fmu_state.h"
 #include "fmu_text.h"
 
@@ -197,7 +199,7 @@ static int usable(const Instance *s, const char *fn)
         fprintf(stderr, "%s: refused: the instance (fmi2Component) is NULL\n", fn);
         return 0;
     }
-    if (s->tag != TAG_LIVE || s->model != &fmu_model) {
+    if (!registry_has(s) || s->tag != TAG_LIVE || s->model != &fmu_model) {
         fprintf(stderr, "%s: refused: instance %p was not created by this FMU or was freed already; it is left "
                         "alone\n", fn, (const void *)s);
         return 0;
@@ -381,6 +383,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         instance_free(s);
         return NULL;
     }
+    if (!registry_add(s)) {
+        say(functions, instanceName, categories, fmi2Error, "%s: out of memory", fn);
+        instance_free(s);
+        return NULL;
+    }
     s->tag = TAG_LIVE;
     return s;
 }
@@ -390,6 +397,7 @@ void fmi2FreeInstance(fmi2Component c)
     Instance *s = (Instance *)c;
     if (!s || !usable(s, "fmi2FreeInstance"))
         return;
+    registry_remove(s);
     instance_free(s);
 }
 
