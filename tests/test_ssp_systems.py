@@ -25,8 +25,7 @@ SCHEMAS = Path(fmpy.__file__).parent / "ssp" / "schema"
 AGREEMENT = 1e-6          # of each signal's largest value: fmpy Jacobi vs Ecos vs libcosim
 HOLD_DRIFT = 5e-5         # rad over 10 s, valve closed (measured 1.8e-5, docs/ssp.md)
 TRACKING_ERROR = 0.01     # rad, max |reference - angle| on the luff profile (docs/ssp.md)
-LIMITER_THRESHOLD = 0.05  # limiter.threshold_fraction of the limiter sets (ssp/load_limiter, ssp/tyres)
-LIMITER_STOP = 15.0       # s, the luff-down scenarios' stop time
+LIMITER_THRESHOLD = 0.05  # limiter.threshold_fraction of the tyres package's limiter set
 SUPPORTS = [f"Crane.S{i}.{what}" for what in ("force", "lifted") for i in range(4)]
 
 
@@ -165,10 +164,12 @@ def test_hydraulics_set_is_the_crane_static_force_and_pivot_geometry(packages):
 
 ENGINES = ("fmpy", "ecos", "libcosim")
 REALS = ["Crane.q[12]"] + [f"Crane.S{i}.force" for i in range(4)]
+LIMITER = ["Controller.limiter.utilization", "Controller.limiter.active", "Controller.limiter.cutoff",
+           "Controller.limiter.warning", "Controller.limiter.stability_trip"]
 CASES = [("luff_hydraulics", "hold", ["Crane.q[12]", "Hydraulics.cylinder.force"]),
          ("luff_hydraulics", None, ["Crane.q[12]", "Controller.luff.angle_reference", "Hydraulics.valve.command"]),
-         ("load_limiter", None, REALS + ["Controller.limiter.active"] + SUPPORTS[4:]),
-         ("load_limiter", "limiter_off", REALS + ["Controller.limiter.active"] + SUPPORTS[4:]),
+         ("load_limiter", None, REALS + LIMITER + SUPPORTS[4:]),
+         ("load_limiter", "limiter_off", REALS + LIMITER + SUPPORTS[4:]),
          ("tyres", None, REALS + ["Controller.limiter.active"] + SUPPORTS[4:])]
 
 
@@ -239,24 +240,38 @@ def _lifted(r):
     return bool(np.any([np.asarray(r[f"Crane.S{i}.lifted"], float) > 0.5 for i in range(4)]))
 
 
-@pytest.mark.parametrize("system", ["load_limiter", "tyres"])
-def test_limiter_on_keeps_the_supports_down(results, system):
-    # measured (docs/ssp.md): outriggers min fraction 0.112, boom stopped at 1.219 rad;
-    # tyres 0.119, stopped at 1.219 rad
-    r = results[system, None, "fmpy"]
+def test_limiter_on_keeps_the_supports_down(results):
+    # tyres: the stability guard (the package connects no rope force); measured (docs/ssp.md):
+    # min fraction 0.119, boom stopped at 1.219 rad
+    r = results["tyres", None, "fmpy"]
     assert np.asarray(r["Controller.limiter.active"], float).max() > 0.5, "the limiter never tripped"
     assert _min_support_fraction(r) > LIMITER_THRESHOLD
     assert not _lifted(r)
     assert r["Crane.q[12]"][-1] > 1.2   # stopped well above the profile's 1.08 rad
 
 
+def test_rated_capacity_limiter_cuts_off_before_a_support_lifts(results):
+    # measured (docs/ssp.md): warning at 21.16 s, cut-off at 28.52 s (u = 1), the boom
+    # stopped at 1.0709 rad, least support fraction 0.038; the stability guard (trip level
+    # 0.02) stays clear
+    r = results["load_limiter", None, "fmpy"]
+    flag = {n: np.asarray(r[f"Controller.limiter.{n}"], float) > 0.5 for n in ("warning", "cutoff", "stability_trip")}
+    assert flag["warning"].any() and flag["cutoff"].any()
+    assert r["time"][flag["warning"].argmax()] < r["time"][flag["cutoff"].argmax()]
+    assert r["Controller.limiter.utilization"][flag["cutoff"].argmax()] == pytest.approx(1.0, abs=0.01)
+    assert not flag["stability_trip"].any() and not _lifted(r)
+    assert _min_support_fraction(r) > 0.02
+    assert r["Crane.q[12]"][-1] > 1.025 + 0.03   # stopped well above the profile's 1.025 rad
+
+
 def test_limiter_off_lets_a_support_lift_off(results):
-    # measured: the front supports lift off around t = 12.6-13.0 s, the crane settles back
-    # (9.1 t: with 9 t the per-mode damping left the least support force at 139 N)
+    # measured: the front-left support S0 lifts at 35.97 s, where the utilization passes
+    # 1.13, and the crane stands on three supports to the end (45 s)
     r = results["load_limiter", "limiter_off", "fmpy"]
     assert _lifted(r)
     assert _min_support_fraction(r) == pytest.approx(0.0, abs=1e-9)
-    assert r["Crane.q[12]"][-1] == pytest.approx(1.08, abs=1e-3)
+    assert r["Crane.q[12]"][-1] == pytest.approx(1.025, abs=1e-3)
+    assert r["Controller.limiter.utilization"][-1] > 1.1
 
 
 def _refusing_package(packages, tmp_path):
