@@ -16,7 +16,7 @@ symmetric left to right), so that the limiter knows the slewing zones. Its least
 0, 90 and 180 deg and the radius stored with it are the chart's own row
 (tests/test_rated_load_table.py checks that against :func:`crane_cosim.chart.chart_rows`).
 
-Usage (build time; about five minutes on one core)::
+Usage (build time; about 14 minutes on one core)::
 
     python -m crane_cosim.rated_load_table            # rewrite both files
     python -m crane_cosim.rated_load_table --check    # recompute all, compare, rewrite nothing
