@@ -288,6 +288,23 @@ def _refusing_package(packages, tmp_path):
     return directory
 
 
+def _plain_force_coupling(packages, tmp_path):
+    """luff_hydraulics with the plain force coupling: the hydraulics' cylinder.force to the
+    crane, whose cylinder damper is taken out (luff.cylinder_damping = 0)."""
+    directory = tmp_path / "plain"
+    with zipfile.ZipFile(packages["luff_hydraulics"]) as archive:
+        archive.extractall(directory)
+    for ssd in directory.glob("*.ssd"):
+        ssd.write_text(ssd.read_text().replace('"coupling.force"', '"cylinder.force"'))
+    crane = directory / "crane.ssv"
+    tree = etree.parse(str(crane))
+    for parameter in tree.iter(f"{{{ssp_packages.SSV}}}Parameter"):
+        if parameter.get("name") == "luff.cylinder_damping":
+            parameter[0].set("value", "0.0")
+    tree.write(str(crane))
+    return directory
+
+
 def _run_cli(package, engine, output, *options):
     return subprocess.run([sys.executable, "-m", "crane_cosim.ssp", "run", str(package), "--engine", engine,
                            "-o", str(output), "--no-progress", *options], capture_output=True, text=True,
@@ -312,11 +329,11 @@ def test_a_refusing_fmu_fails_the_run_in_every_engine_with_its_own_message(packa
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_a_crane_tipping_mid_run_fails_every_engine_and_keeps_the_rows(packages, tmp_path, engine):
-    # at a 10 ms communication step the valve-cylinder loop is unstable (docs/ssp.md): the crane
-    # tips over (t = 1.48 s; 0.46 s while the first valve command was a full opening), logs
-    # it and refuses the step from then on
+    # with the plain force coupling the valve-cylinder loop is unstable at a 10 ms
+    # communication step (docs/ssp.md): the crane tips over, logs it and refuses the step
+    # from then on
     output = tmp_path / f"{engine}.csv"
-    line = _one_error_line(_run_cli(packages["luff_hydraulics"], engine, output, "--step", "0.01"))
+    line = _one_error_line(_run_cli(_plain_force_coupling(packages, tmp_path), engine, output, "--step", "0.01"))
     assert "tipped over" in line, line
     refused_from = float(re.search(r"t=([0-9.]+) s", line).group(1))   # the step the FMU refused
     assert 0.0 < refused_from < 3.0, line

@@ -44,19 +44,22 @@ def _luff_parameter(rng, v):
         lo, hi = 2e-4, 0.02
     r = rng.random()
     if r < 0.07:                              # anywhere in the declared range (inconsistent sets too)
-        return _log_uniform(rng, max(lo, 1e-16), hi) if lo > 0 or v.name == "holding.leakage_conductance" \
+        return _log_uniform(rng, max(lo, 1e-16), hi) if lo > 0 or v.name.endswith("leakage_conductance") \
             else float(rng.uniform(lo, hi))
-    if v.name == "cylinder.initial_force":
-        return float(rng.uniform(-3e5, 8e5))
+    if v.name == "cylinder.initial_force":    # up to about the counterbalance setting (a pull opens it)
+        return float(rng.uniform(-3e4, 4.5e5))
     if v.name == "valve.overlap":
         return float(rng.uniform(0.0, 0.3))
-    spread = 0.3 if v.name in ("supply.pressure", "tank.pressure", "relief.pressure", "cylinder.bore_diameter",
-                               "cylinder.rod_diameter") else 1.0
+    if start == 0.0:
+        return float(rng.uniform(lo, min(hi, 1.0)))
+    spread = 0.1 if v.name in ("pump.pressure_setting", "relief.pressure", "counterbalance.setting",
+                               "ambient.pressure") else \
+        0.3 if v.name in ("tank.pressure", "cylinder.bore_diameter", "cylinder.rod_diameter") else 1.0
     return float(min(max(start * math.exp(rng.uniform(-spread, spread)), lo), hi))
 
 
 #: a stiff valve on small chambers with long sub-steps: the pressure iteration fails
-STIFF = {"chamber.dead_volume_a": (1e-6, 1e-4), "chamber.dead_volume_b": (1e-6, 1e-4),
+STIFF = {"chamber.dead_volume_a": (1e-6, 1e-4), "chamber.dead_volume_b": (1e-6, 1e-4), "line.volume_a": (1e-6, 1e-4),
          "valve.max_area": (1e-3, 1e-2), "solver.max_substep": (0.01, 0.05), "valve.transition_pressure": (1.0, 1e4)}
 
 
@@ -66,6 +69,10 @@ def luff_random_case(rng, k):
     for v in table:
         if v.causality == "parameter" and rng.random() < 0.5:
             params[v.name] = _luff_parameter(rng, v)
+    stroke = params.get("cylinder.stroke", table["cylinder.stroke"].start)
+    if rng.random() < 0.9:                    # mostly a cylinder that fits: closed = stroke + dead length
+        dead = params.get("cylinder.min_dead_length", table["cylinder.min_dead_length"].start)
+        params["cylinder.retracted_length"] = min(stroke + dead + float(rng.uniform(0.0, 0.5)), 20.0)
     if rng.random() < 0.03:
         v = table[int(rng.choice([i for i, v in enumerate(table) if v.causality == "parameter"]))]
         params[v.name] = _outside(rng, v)
@@ -73,39 +80,54 @@ def luff_random_case(rng, k):
     if stiff:
         params.update({n: _log_uniform(rng, lo, hi) for n, (lo, hi) in STIFF.items()})
     retracted = params.get("cylinder.retracted_length", table["cylinder.retracted_length"].start)
-    stroke = params.get("cylinder.stroke", table["cylinder.stroke"].start)
     steps = []
     for _ in range(int(rng.integers(3, 7))):
         wide = rng.random() < 0.1
+        inputs = {"cylinder.position": float(retracted + stroke * rng.uniform(-0.1, 1.1)),
+                  "cylinder.velocity": float(rng.uniform(-0.2, 0.2)),
+                  "valve.command": float(rng.uniform(-1.5, 1.5) if wide else rng.uniform(-1.0, 1.0))}
+        if rng.random() < 0.1:
+            inputs["fault.line_break"] = float(rng.uniform(-0.2, 1.2))
         steps.append([float(rng.choice([0.05, 0.1]) if stiff else rng.choice([1e-4, 1e-3, 4e-3, 0.01, 0.02])),
-                      {"cylinder.position": float(retracted + stroke * rng.uniform(-0.1, 1.1)),
-                       "cylinder.velocity": float(rng.uniform(-0.2, 0.2)),
-                       "valve.command": float(rng.uniform(-1.5, 1.5) if wide else rng.uniform(-1.0, 1.0))}])
+                      inputs])
     return {"name": f"random{k}", "parameters": params, "steps": steps}
 
 
+#: the AD-16's cylinder at 50 deg with 3 t, as luff_hydraulics.ssp (docs/ssp.md; the set
+#: itself is computed from the crane's statics when the package is built)
+HELD = {"cylinder.initial_force": 1.88e5, "cylinder.position": 5.19}
+
+
+def _luffing(held, pieces, h=0.01):
+    """Steps that move the cylinder as ``[(duration, command, velocity, line break)]``."""
+    position, steps = held["cylinder.position"], []
+    for duration, command, velocity, line_break in pieces:
+        for _ in range(int(round(duration / h))):
+            position += velocity * h
+            steps.append([h, {"valve.command": command, "cylinder.velocity": velocity,
+                              "cylinder.position": position, "fault.line_break": line_break}])
+    return steps
+
+
 def luff_scenarios():
-    """tests/test_fmi_luff_hydraulics.py's runs and a luffing run."""
+    """tests/test_fmi_luff_hydraulics.py's runs, luffing up and down, a line break, both
+    stroke ends (cushions) and a chamber pulled below the vapour pressure."""
     out = []
     for h, stop in ((1e-4, 0.05), (1e-2, 5.0), (0.1, 5.0)):
-        out.append({"name": f"hold_h{h}", "parameters": {"cylinder.initial_force": 1.5e5, "cylinder.position": 2.9},
+        out.append({"name": f"hold_h{h}", "parameters": {"cylinder.initial_force": 1.5e5, "cylinder.position": 5.0},
                     "steps": [[h, {}]] * int(round(stop / h))})
     for command, sign in ((0.6, 1.0), (-0.6, -1.0)):
         out.append({"name": f"open_{command}", "parameters": {
             "valve.command": command, "cylinder.velocity": 0.02 * sign, "cylinder.initial_force": 1e5},
             "steps": [[1e-3, {}]] * 1000})
-    # luffing the boom as luff_hydraulics.ssp does (a held boom of about 195 kN, docs/ssp.md;
-    # the set itself is computed from the crane's statics when the package is built)
-    held = {"cylinder.initial_force": 1.95e5, "cylinder.position": 2.9}
-    position = held["cylinder.position"]
-    steps = []
-    for k in range(300):       # closed, then luffing up at 2 cm/s, then down
-        t = 0.01 * k
-        command = 0.0 if t < 0.5 else 0.5 if t < 1.8 else -0.4
-        velocity = 0.0 if t < 0.6 else 0.02 if t < 1.9 else -0.015
-        position += velocity * 0.01
-        steps.append([0.01, {"valve.command": command, "cylinder.velocity": velocity, "cylinder.position": position}])
-    out.append({"name": "luffing", "parameters": held, "steps": steps})
+    out.append({"name": "luffing", "parameters": HELD,
+                "steps": _luffing(HELD, [(0.5, 0.0, 0.0, 0.0), (1.3, 0.5, 0.02, 0.0), (1.2, -0.4, -0.015, 0.0)])})
+    out.append({"name": "line_break", "parameters": HELD,
+                "steps": _luffing(HELD, [(0.5, 0.3, 0.01, 0.0), (1.0, 0.0, 0.0, 1.0), (0.5, -0.5, -0.01, 1.0)])})
+    ends = dict(HELD, **{"cylinder.position": 3.338 + 0.1})
+    out.append({"name": "stroke_ends", "parameters": ends,
+                "steps": _luffing(ends, [(1.0, -1.0, -0.1, 0.0), (3.0, 1.0, 1.0, 0.0)])})
+    out.append({"name": "pulled_out", "parameters": HELD, "steps": _luffing(HELD, [(0.5, 0.0, 0.05, 0.0)], h=1e-3)})
     return out
 
 

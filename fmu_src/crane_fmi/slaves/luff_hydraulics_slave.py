@@ -23,21 +23,20 @@ class LuffHydraulics(TableSlave, Fmi2Slave, metaclass=_fmu.metaclass):
     def initialize_model(self, parameters):
         fields = {field: parameters[name] for name, (field, *_rest) in PARAMETERS.items()}
         self.model = LuffHydraulicsModel(LuffHydraulicsParameters(**fields))
-        self.i_in = self.indices(["cylinder.position", "cylinder.velocity", "valve.command"])
-        self.i_out = self.indices(["cylinder.force", "chamber.pressure_a", "chamber.pressure_b",
-                                   "valve.flow", "valve.spool"])
+        self.i_in = self.indices(["cylinder.position", "cylinder.velocity", "valve.command", "fault.line_break"])
+        self.i_out = self.indices(["cylinder.force", "coupling.force", "chamber.pressure_a", "chamber.pressure_b",
+                                   "line.pressure_a", "pump.pressure", "pump.flow", "pump.power", "valve.flow",
+                                   "valve.spool", "counterbalance.opening"])
         velocity = self.values[self.i_in[1]]
         self.state = self.model.initial_state(velocity)
         self._write_outputs(velocity)
 
     def _write_outputs(self, velocity):
-        s = self.state
-        self.values[self.i_out] = (self.model.force(s, velocity), s[1], s[2],
-                                   self.model.valve_flow(s), s[0])
+        self.values[self.i_out] = self.model.outputs(self.state, velocity)
 
     def advance(self, time, step_size):
-        position, velocity, command = self.values[self.i_in].tolist()
-        self.state = self.model.step(self.state, position, velocity, command, step_size)
+        position, velocity, command, line_break = self.values[self.i_in].tolist()
+        self.state = self.model.step(self.state, position, velocity, command, step_size, line_break)
         self._write_outputs(velocity)
 
     def get_model_state(self):
@@ -48,4 +47,5 @@ class LuffHydraulics(TableSlave, Fmi2Slave, metaclass=_fmu.metaclass):
             raise ValueError(f"model state has {state.size} numbers, expected {self.state.size}")
         if not np.isfinite(state).all():
             raise ValueError("model state holds non-finite numbers")
+        self.model.check_state(state)
         self.state = state.copy()
