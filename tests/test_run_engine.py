@@ -100,6 +100,15 @@ def test_a_case_the_fmu_refuses_stops_the_run_at_its_start_with_the_fmus_message
     assert [row[0] for row in rows] == [0.0]          # the row at t = 0, then the refused step
 
 
+def test_a_command_that_is_no_input_is_refused_as_the_api_refuses_it(crane_fmu):
+    scenario = api.Scenario("typo", commands={"hoist.speed": 0.25}, duration=0.1)
+    with pytest.raises(ValueError) as by_api:
+        api.run_scenario(scenario)
+    with pytest.raises(ValueError) as by_fmu:
+        run_scenario_fmu(scenario, crane_fmu)
+    assert str(by_fmu.value) == str(by_api.value) and "'hoist.speed' is not an input" in str(by_fmu.value)
+
+
 def test_errors_cross_processes_whole():
     refused = FmuRefused("crane", "fmi2DoStep", "discard", [(3, "the crane tipped over")], time=1.25)
     back = pickle.loads(pickle.dumps(refused))

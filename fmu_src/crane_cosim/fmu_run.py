@@ -96,7 +96,11 @@ def check_crane_fmu(path) -> None:
 def scenario_inputs(scenario) -> dict:
     """Every input as a function of time: the scenario's command, else held at 0 (its
     start value), so the FMU gets at the start of each step what
-    :func:`truck_crane.api.run_scenario` applies there."""
+    :func:`truck_crane.api.run_scenario` applies there (and refuses what it refuses)."""
+    names = {s.name for s in INPUTS}
+    for name in scenario.commands:
+        if name not in names:
+            raise ValueError(f"command {name!r} is not an input; inputs: {sorted(names)}")
     return {s.name: scenario.commands.get(s.name, 0.0) for s in INPUTS}
 
 
