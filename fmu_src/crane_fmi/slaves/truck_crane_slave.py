@@ -1,4 +1,6 @@
 """pythonfmu slave of the TruckCrane FMU (thin adapter over truck_crane.simulator.CraneSimulator)."""
+import os as _os
+
 from crane_fmi.pythonfmu_compat import SOURCE_TREE as _fmu  # in an FMU: SLAVE_BOOTSTRAP
 
 from crane_fmi.slave_base import TableSlave   # first: it imports pythonfmu without its builder
