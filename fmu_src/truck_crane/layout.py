@@ -62,8 +62,17 @@ class Field(NamedTuple):
 
 # ---- how a crane_model value comes from a CraneModel --------------------------------
 def par(name: str) -> Callable:
-    """The resolved parameter ``name`` (CraneModel.par)."""
-    return lambda m: m.par[name]
+    """The resolved parameter ``name`` (CraneModel.par); the C start fills these fields
+    from its parameter vector by the generated CRANE_FILL_PARAMETERS (crane_layout.h)."""
+    fill = lambda m: m.par[name]      # noqa: E731
+    fill.parameter = name
+    return fill
+
+
+def parameter_fields(struct) -> list[tuple[str, str, str]]:
+    """(field, C type, parameter name) of the fields that are one parameter each."""
+    return [(f.name, f.ctype, f.fill.parameter) for f in struct
+            if isinstance(f, Field) and f.fill is not None and hasattr(f.fill, "parameter")]
 
 
 def attr(name: str) -> Callable:

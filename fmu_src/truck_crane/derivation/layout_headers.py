@@ -89,6 +89,7 @@ def layout_header() -> str:
     out += _enum("CRANE_CHECK_", layout.CHECK_CODES, "crane_check_step results, in the order of the checks")
     for name, struct in layout.STRUCTS.items():
         out += _struct(name, struct)
+    out += parameter_fill() + [""]
     return "\n".join(out + ["#endif", ""])
 
 
@@ -109,6 +110,18 @@ def output_index_header() -> str:
     if len(names) != len(OUTPUTS) + 2 * len(families(OUTPUTS)):
         raise ValueError("two outputs give the same C name")
     return "\n".join(out + ["", "#endif", ""])
+
+
+def parameter_fill() -> list[str]:
+    """CRANE_FILL_PARAMETERS(m, par): the crane_model fields that are one parameter each,
+    from the parameter vector (CRANE_PAR_* of crane_params_table.h): the C start's half
+    of layout.fill_model."""
+    lines = ["#define CRANE_FILL_PARAMETERS(m, par) do { \\"]
+    for field, ctype, name in layout.parameter_fields(layout.CRANE_MODEL):
+        value = f"(par)[CRANE_PAR_{name.replace('.', '_')}]"
+        lines.append(f"    (m)->{field} = {'(int)' if ctype == 'int' else ''}{value}; \\")
+    return _comment("the crane_model fields that are one parameter each (layout.par): "
+                    "crane_build.c fills them from its parameter vector") + lines + ["} while (0)"]
 
 
 def input_index_header() -> str:

@@ -306,43 +306,19 @@ static int build(crane_model_store *s)
     m->accel[13] = V(hoist_max_accel);
     m->accel[15] = V(telescope_max_accel);
     m->accel[16] = m->accel[17] = V(travel_max_accel);
-    /* the rest of NativeStepper.__init__'s struct */
-    m->hoist_max_accel = V(hoist_max_accel);
+    /* the rest of NativeStepper.__init__'s struct: the fields that are one parameter
+     * each come from layout.py (generated), the others from here */
+    CRANE_FILL_PARAMETERS(m, s->par);
     m->rope_min = CRANE_ROPE_MIN;
     m->rope_max = CRANE_ROPE_MAX;
-    m->rope_EA = V(hoist_rope_EA);
-    m->rope_dead = V(hoist_dead_length);
-    m->rope_zeta = V(hoist_damping_ratio);
-    m->ground_k = V(load_ground_stiffness);
-    m->ground_c = V(load_ground_damping);
-    m->ground_mu = V(load_friction_coefficient);
-    m->air_density = V(environment_air_density);
     m->wind_cos = cos(V(wind_direction));
     m->wind_sin = sin(V(wind_direction));
-    m->wind_load_area = V(wind_load_area);
-    m->wind_boom_area = V(wind_boom_area);
-    m->slew_friction = V(slew_friction_torque);
-    m->slew_viscous = V(slew_viscous);
-    m->luff_friction = V(luff_friction_torque);
-    m->tele_friction = V(telescope_friction_force);
-    m->hoist_friction = V(hoist_friction_force);
-    m->rolling_resistance = V(travel_rolling_resistance);
     m->eps_rot = CRANE_EPS_ROT;
     m->eps_lin = CRANE_EPS_LIN;
     m->eps_slide = CRANE_EPS_SLIDE;
     m->damping_ramp = CRANE_DAMPING_RAMP;
-    m->max_step = V(solver_max_step);
-    m->bearing_stiffness = V(bearing_stiffness);
-    m->bearing_beta = V(bearing_damping_beta);
-    m->max_lift = V(stability_max_lift);
-    m->tip_lift = V(stability_tip_lift);
     m->q8_unloaded = 0.0;               /* set by the FMU after the statics */
     m->pad_area = m->tyres ? V(support_pad_area_tyre) : V(support_pad_area_outrigger);
-    m->allowable_pressure = V(ground_allowable_pressure);
-    m->slew_mode = (int)V(slew_mode);
-    m->luff_mode = (int)V(luff_mode);
-    m->tele_mode = (int)V(telescope_mode);
-    m->travel_mode = (int)V(travel_mode);
     return 0;
 }
 

@@ -154,4 +154,35 @@ typedef struct crane_advance_info {
     double reuse_xdot[CRANE_NX];
 } crane_advance_info;
 
+/* the crane_model fields that are one parameter each (layout.par): crane_build.c fills
+ * them from its parameter vector */
+#define CRANE_FILL_PARAMETERS(m, par) do { \
+    (m)->hoist_max_accel = (par)[CRANE_PAR_hoist_max_accel]; \
+    (m)->rope_EA = (par)[CRANE_PAR_hoist_rope_EA]; \
+    (m)->rope_dead = (par)[CRANE_PAR_hoist_dead_length]; \
+    (m)->rope_zeta = (par)[CRANE_PAR_hoist_damping_ratio]; \
+    (m)->ground_k = (par)[CRANE_PAR_load_ground_stiffness]; \
+    (m)->ground_c = (par)[CRANE_PAR_load_ground_damping]; \
+    (m)->ground_mu = (par)[CRANE_PAR_load_friction_coefficient]; \
+    (m)->air_density = (par)[CRANE_PAR_environment_air_density]; \
+    (m)->wind_load_area = (par)[CRANE_PAR_wind_load_area]; \
+    (m)->wind_boom_area = (par)[CRANE_PAR_wind_boom_area]; \
+    (m)->slew_friction = (par)[CRANE_PAR_slew_friction_torque]; \
+    (m)->slew_viscous = (par)[CRANE_PAR_slew_viscous]; \
+    (m)->luff_friction = (par)[CRANE_PAR_luff_friction_torque]; \
+    (m)->tele_friction = (par)[CRANE_PAR_telescope_friction_force]; \
+    (m)->hoist_friction = (par)[CRANE_PAR_hoist_friction_force]; \
+    (m)->rolling_resistance = (par)[CRANE_PAR_travel_rolling_resistance]; \
+    (m)->max_step = (par)[CRANE_PAR_solver_max_step]; \
+    (m)->bearing_stiffness = (par)[CRANE_PAR_bearing_stiffness]; \
+    (m)->bearing_beta = (par)[CRANE_PAR_bearing_damping_beta]; \
+    (m)->max_lift = (par)[CRANE_PAR_stability_max_lift]; \
+    (m)->tip_lift = (par)[CRANE_PAR_stability_tip_lift]; \
+    (m)->allowable_pressure = (par)[CRANE_PAR_ground_allowable_pressure]; \
+    (m)->slew_mode = (int)(par)[CRANE_PAR_slew_mode]; \
+    (m)->luff_mode = (int)(par)[CRANE_PAR_luff_mode]; \
+    (m)->tele_mode = (int)(par)[CRANE_PAR_telescope_mode]; \
+    (m)->travel_mode = (int)(par)[CRANE_PAR_travel_mode]; \
+} while (0)
+
 #endif
