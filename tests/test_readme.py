@@ -60,6 +60,13 @@ def test_readme_examples_run_as_written(tmp_path):
     assert (out / "chart" / "chart.png").is_file() and (out / "sweep" / "sweep.csv").is_file()
     assert (tmp_path / "luff_hydraulics.csv").is_file()          # ssp run's default output
     assert len(list((tmp_path / "dist").glob("*.fmu"))) == 3 and len(list((tmp_path / "dist").glob("*.ssp"))) == 3
+    # in a checkout, every file the examples wrote is ignored by git (dist/ is the checkout's)
+    written = [p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")
+               if p.is_file() and p.parts[len(tmp_path.parts)] not in ("scenarios", "dist")]
+    kept = subprocess.run(["git", "-C", str(ROOT), "check-ignore", "--no-index", "--verbose", "--non-matching",
+                           *written], capture_output=True, text=True)
+    untracked = [line.split("\t")[-1] for line in kept.stdout.splitlines() if line.startswith("::")]
+    assert written and not untracked, f"the README's examples leave untracked files: {untracked}"
     # the README's summary is what the demo prints, numbers included
     assert _readme_summary() == [line for line in summary.splitlines() if line.startswith("  ")]
 
