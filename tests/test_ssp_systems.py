@@ -23,7 +23,7 @@ from crane_cosim.ssp import SSPError, open_package, plan_system, run_ssp
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMAS = Path(fmpy.__file__).parent / "ssp" / "schema"
 AGREEMENT = 1e-6          # of each signal's largest value: fmpy Jacobi vs Ecos vs libcosim
-HOLD_DRIFT = 5e-5         # rad over 10 s, valve closed (measured 1.8e-5, docs/ssp.md)
+HOLD_DRIFT = 5e-5         # rad over 10 s, valve closed (docs/ssp.md)
 TRACKING_ERROR = 0.01     # rad, max |reference - angle| on the luff profile (docs/ssp.md)
 LIMITER_THRESHOLD = 0.05  # limiter.threshold_fraction of the tyres package's limiter set
 SUPPORTS = [f"Crane.S{i}.{what}" for what in ("force", "lifted") for i in range(4)]
@@ -166,8 +166,11 @@ ENGINES = ("fmpy", "ecos", "libcosim")
 REALS = ["Crane.q[12]"] + [f"Crane.S{i}.force" for i in range(4)]
 LIMITER = ["Controller.limiter.utilization", "Controller.limiter.active", "Controller.limiter.cutoff",
            "Controller.limiter.warning", "Controller.limiter.stability_trip"]
-CASES = [("luff_hydraulics", "hold", ["Crane.q[12]", "Hydraulics.cylinder.force"]),
-         ("luff_hydraulics", None, ["Crane.q[12]", "Controller.luff.angle_reference", "Hydraulics.valve.command"]),
+HYDRAULICS = [f"Hydraulics.{n}" for n in ("chamber.pressure_a", "chamber.pressure_b", "line.pressure_a",
+                                            "pump.pressure", "pump.flow", "pump.power")]
+CASES = [("luff_hydraulics", "hold", ["Crane.q[12]", "Hydraulics.cylinder.force"] + HYDRAULICS),
+         ("luff_hydraulics", None, ["Crane.q[12]", "Controller.luff.angle_reference", "Hydraulics.valve.command"]
+          + HYDRAULICS),
          ("load_limiter", None, REALS + LIMITER + SUPPORTS[4:]),
          ("load_limiter", "limiter_off", REALS + LIMITER + SUPPORTS[4:]),
          ("tyres", None, REALS + ["Controller.limiter.active"] + SUPPORTS[4:])]
@@ -217,6 +220,50 @@ def test_luff_follows_the_profile(results):
     error = r["Controller.luff.angle_reference"] - r["Crane.q[12]"]
     assert np.abs(error).max() < TRACKING_ERROR
     assert r["Crane.q[12]"][-1] - r["Crane.q[12]"][0] == pytest.approx(np.radians(5.0), abs=TRACKING_ERROR)
+
+
+def _hydraulics_default(name):
+    from crane_fmi.tables.luff_hydraulics import TABLE
+    return TABLE[name].start
+
+
+def test_the_crane_damps_the_cylinder_with_the_coupling_impedance(packages):
+    # coupling.force adds coupling.impedance x velocity; the crane takes it off again with
+    # luff.cylinder_damping inside its step: the two must be the same number
+    crane = _archive_set(packages["luff_hydraulics"], "crane.ssv")
+    assert crane["luff.cylinder_damping"] == _hydraulics_default("coupling.impedance")
+    for name in ("SystemStructure.ssd", "hold.ssd"):
+        with zipfile.ZipFile(packages["luff_hydraulics"]) as archive:
+            root = etree.fromstring(archive.read(name))
+        (force,) = [c for c in root.iter(f"{{{ssp_packages.SSD}}}Connection") if c.get("endConnector")
+                    == "luff.cylinder_force"]
+        assert (force.get("startElement"), force.get("startConnector")) == ("Hydraulics", "coupling.force")
+
+
+def _physical(r):
+    vapour = _hydraulics_default("oil.vapour_pressure") - _hydraulics_default("ambient.pressure")
+    relief = _hydraulics_default("relief.pressure")
+    for name in HYDRAULICS[:4]:
+        p = np.asarray(r[name], float)
+        assert np.all((p > vapour) & (p < relief)), (name, p.min(), p.max())
+    assert np.asarray(r["Hydraulics.pump.flow"], float).max() <= _hydraulics_default("pump.max_flow")
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("variant", [None, "hold"])
+def test_luff_hydraulics_stays_physical_at_its_default_step(results, engine, variant):
+    # the default experiment, 10 ms, Jacobi in every engine: every pressure between the
+    # vapour pressure and the relief setting, the pump within its flow
+    _physical(results["luff_hydraulics", variant, engine])
+
+
+def test_luff_hydraulics_with_gauss_seidel_at_the_default_step(packages, results):
+    r = run_ssp(packages["luff_hydraulics"], master="gauss-seidel", variables=CASES[1][2], progress=False)
+    _physical(r)
+    error = r["Controller.luff.angle_reference"] - r["Crane.q[12]"]
+    assert np.abs(error).max() < TRACKING_ERROR
+    jacobi = results["luff_hydraulics", None, "fmpy"]
+    assert np.abs(r["Crane.q[12]"] - jacobi["Crane.q[12]"]).max() < 2e-3
 
 
 @pytest.mark.parametrize("engine", ENGINES)
