@@ -43,7 +43,7 @@ those of the piston position ``s`` taken from the crane's length (the input), so
 volume drifts: the state is the pressures and the position they hold at.
 
 Coupling: the piston moves over a step from where the last step left it to the length
-``position + velocity H``. ``coupling_force`` adds ``Z velocity`` to the cylinder force
+``position + velocity H``. ``coupling.force`` adds ``Z velocity`` to the cylinder force
 for a crane that damps the cylinder with ``Z`` inside its own step (TruckCrane's
 ``luff.cylinder_damping``): in steady motion the two cancel, within a step the crane's
 damper answers the velocity change implicitly, which keeps an explicit master stable

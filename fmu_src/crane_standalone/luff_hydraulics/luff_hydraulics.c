@@ -2,11 +2,10 @@
  * the reference; the same operations in the same order, the same libm calls: pow for
  * Python's ** where the exponent is not constant, x * x and sqrt where it is, since gcc
  * turns pow(x, 2.0) into x * x and libm's pow does not round that alike), and the slave
- * adapter of
- * crane_fmi/slaves/luff_hydraulics_slave.py as FmuModel hooks.
+ * adapter of crane_fmi/slaves/luff_hydraulics_slave.py as FmuModel hooks.
  *
- * State [spool, g_P, g_L, g_A, g_B, s, pilot]; see the Python module for the circuit and the
- * equations.
+ * State [spool, g_P, g_L, g_A, g_B, s, pilot]; see the Python module for the circuit and
+ * the equations.
  */
 #ifdef _WIN32
 #define __USE_MINGW_ANSI_STDIO 1
