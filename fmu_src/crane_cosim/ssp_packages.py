@@ -47,7 +47,7 @@ BUILD_COMMAND = "python build_fmu.py"
 """How a user builds the FMUs and the archives into dist/ (quoted in error messages)."""
 
 __all__ = ["SYSTEMS", "BUILD_COMMAND", "ad16_parameter_set", "hydraulics_from_crane", "build_package", "build_all",
-           "generated_sources", "system_fmus"]
+           "check_variant_names", "generated_sources", "system_fmus"]
 
 
 def _text(value) -> str:
@@ -197,6 +197,19 @@ def generated_sources(source_dir: Path) -> dict:
     return out
 
 
+def check_variant_names(ssd_paths) -> None:
+    """Refuse .ssd files of one package that share a ``name``: OMSimulator holds a
+    package's variants by that name and refuses the second ("Another variant with
+    name ... already exists")."""
+    seen = {}
+    for path in ssd_paths:
+        name = etree.parse(str(path)).getroot().get("name")
+        if name in seen:
+            raise ValueError(f"{path}: name={name!r} is also the name of {seen[name]}; every .ssd of a "
+                             "package needs its own name")
+        seen[name] = Path(path).name
+
+
 def build_package(system: str, fmu_dir: Path, dest: Path, sources: Path = SOURCES) -> Path:
     """Write ``dest/<system>.ssp`` from ``sources/<system>/`` and the FMUs in ``fmu_dir``.
 
@@ -222,6 +235,7 @@ def build_package(system: str, fmu_dir: Path, dest: Path, sources: Path = SOURCE
     ssds = sorted(src.glob("*.ssd"))
     if not (src / "SystemStructure.ssd").is_file():
         raise FileNotFoundError(f"{src}: no SystemStructure.ssd")
+    check_variant_names(ssds)
     members = {}
     for ssd in ssds:
         members[ssd.name] = ssd.read_bytes()
