@@ -516,7 +516,8 @@ def test_the_win64_shim_exports_every_fmi2_function_and_needs_only_system_dlls(h
                           check=True).stdout
     assert "file format pei-x86-64" in info
     exported = set(re.findall(r"^\s+\[\s*\d+\]\s+(\w+)\s*$", info, re.M))
-    assert exported == set(FMI2_FUNCTIONS), exported ^ set(FMI2_FUNCTIONS)
+    # and the slave's SlaveStatus (crane_fmi.fast_path.shim_slave_status)
+    assert exported == set(FMI2_FUNCTIONS) | {"crane_shim_slave_status"}, exported ^ set(FMI2_FUNCTIONS)
     imported = {n.lower() for n in re.findall(r"DLL Name: (\S+)", info)}
     assert imported == {"kernel32.dll", "msvcrt.dll"}, imported     # pythonfmu's DLL is loaded at run time
 

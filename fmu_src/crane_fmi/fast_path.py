@@ -42,29 +42,65 @@ class _Spec(ctypes.Structure):
                 ("stop_lo", _d * _MAX_STOPS), ("stop_hi", _d * _MAX_STOPS), ("sync", SYNC)]
 
 
-def shim_attach_function(resources: str | None, model_identifier: str):
-    """The attach function of this FMU's shim as loaded by the host, or None (not
-    Linux, fast path switched off, no shim, the host loaded the binary from elsewhere).
+def _shim_function(resources: str | None, model_identifier: str, symbol: str):
+    """The address of ``symbol`` in this FMU's shim as loaded by the host, or None (no
+    shim, pythonfmu's own library, the host loaded the binary from elsewhere).
 
-    The library is looked up with RTLD_NOLOAD (never loaded a second time) and the
-    reference that takes is given back at once: the host's own keeps it loaded while
-    it calls the FMU, and its unloading must not wait for ours."""
-    if not sys.platform.startswith("linux") or not resources or os.environ.get("TRUCK_CRANE_FAST_PATH") == "0":
+    The library is looked up with RTLD_NOLOAD (Linux: never loaded a second time) and
+    the reference that takes is given back at once: the host's own keeps it loaded while
+    it calls the FMU, and its unloading must not wait for ours. On Windows LoadLibrary of
+    the loaded DLL's path takes a reference to it (a copy elsewhere is another module,
+    whose functions answer NULL: nothing of it is in use)."""
+    if not resources:
         return None
-    path = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", "linux64",
-                        model_identifier + ".so")
+    if sys.platform.startswith("linux"):
+        folder, suffix, mode = "linux64", ".so", os.RTLD_NOLOAD | os.RTLD_NOW
+    elif sys.platform == "win32":
+        folder, suffix, mode = "win64", ".dll", 0
+    else:
+        return None
+    path = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", folder,
+                        model_identifier + suffix)
     try:
-        lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+        lib = ctypes.CDLL(path, mode=mode)
     except OSError:
         return None
     try:
-        address = ctypes.cast(lib.truck_crane_fast_path_attach, _p).value
-    except AttributeError:                 # pythonfmu's own library: no shim
-        address = None
+        return ctypes.cast(getattr(lib, symbol), _p).value
+    except AttributeError:                 # pythonfmu's own library, or an older shim
+        return None
     finally:
         import _ctypes
-        _ctypes.dlclose(lib._handle)
+        (_ctypes.FreeLibrary if sys.platform == "win32" else _ctypes.dlclose)(lib._handle)
+
+
+def shim_attach_function(resources: str | None, model_identifier: str):
+    """The attach function of this FMU's shim as loaded by the host, or None (not
+    Linux, fast path switched off, no shim, the host loaded the binary from elsewhere)."""
+    if not sys.platform.startswith("linux") or os.environ.get("TRUCK_CRANE_FAST_PATH") == "0":
+        return None
+    address = _shim_function(resources, model_identifier, "truck_crane_fast_path_attach")
     return ctypes.CFUNCTYPE(_i, _p)(address) if address else None
+
+
+class SlaveStatus(ctypes.Structure):
+    """ctypes twin of the shim's ``SlaveStatus`` (fmi2_shim.c): the slave's time and
+    failed state, which the shim answers fmi2LastSuccessfulTime and fmi2Terminated from
+    (pythonfmu's wrapper answers them from its own bookkeeping: the host's requested
+    time after a refused step, NaN before the first step, stale after fmi2Reset and
+    fmi2SetFMUstate)."""
+    _fields_ = [("time", _d), ("failed", _i)]
+
+
+def shim_slave_status(resources: str | None, model_identifier: str):
+    """The shim's SlaveStatus of the instance whose slave is being constructed (call
+    from the slave's ``__init__``, which runs in fmi2Instantiate or fmi2Reset), or None
+    (no shim that asks for it). The shim owns it: it outlives the slave."""
+    address = _shim_function(resources, model_identifier, "crane_shim_slave_status")
+    if not address:
+        return None
+    cell = ctypes.CFUNCTYPE(_p, _i)(address)(ctypes.sizeof(SlaveStatus))
+    return SlaveStatus.from_address(cell) if cell else None
 
 
 class FastPath:

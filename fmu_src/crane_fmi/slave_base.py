@@ -71,6 +71,7 @@ from pythonfmu.variables import Boolean, Integer, Real  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 
 from . import fmu_state  # noqa: E402
+from .fast_path import shim_slave_status  # noqa: E402
 from .variables import VariableTable  # noqa: E402
 
 _le = operator.le
@@ -122,8 +123,18 @@ class TableSlave:
     #: checks each initialization's own extraction (pythonfmu reuses a cached class)
     bundle_guard: ClassVar = None
 
+    #: the shim's SlaveStatus (crane_fmi.fast_path): ``time`` and ``failed`` are kept there
+    #: too, for the shim's fmi2LastSuccessfulTime and fmi2Terminated; None without a shim
+    _status = None
+    _time = 0.0
+    _failed = False
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        try:
+            self._status = shim_slave_status(getattr(self, "resources", None), type(self).__name__)
+        except BaseException:   # never let anything reach the C wrapper: pythonfmu's answers then
+            self._status = None
         table = self.variable_table
         start, stop, step = self.default_experiment_values
         self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop, step_size=step)
@@ -162,6 +173,27 @@ class TableSlave:
                 v.name, start=start_value, causality=Fmi2Causality[v.causality],
                 variability=Fmi2Variability[v.variability], description=v.description,
                 getter=_unused_getter, setter=_unused_setter), nested=False)
+
+    @property
+    def time(self) -> float:
+        """Where the last completed step ended (the start time before the first)."""
+        return self._time
+
+    @time.setter
+    def time(self, value: float) -> None:
+        self._time = value
+        if self._status is not None:
+            self._status.time = value
+
+    @property
+    def failed(self) -> bool:
+        return self._failed
+
+    @failed.setter
+    def failed(self, value: bool) -> None:
+        self._failed = value
+        if self._status is not None:
+            self._status.failed = bool(value)
 
     # ----------------------------------------------------------- hooks for models
     def initialize_model(self, parameters: Dict[str, float]) -> None:

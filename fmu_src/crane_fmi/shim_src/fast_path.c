@@ -150,8 +150,6 @@ int fast_do_step(FastPath *f, fmi2Real t, fmi2Real h)
     memcpy(p->values + p->output_first, p->out, (size_t)p->n_outputs * sizeof *p->out);
     p->time = t + h;
     f->steps++;
-    f->last_time = p->time;
-    f->last_time_valid = 1;
     return 1;
 
 to_python:                                /* as if this step had not been tried */

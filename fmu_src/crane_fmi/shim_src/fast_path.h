@@ -65,12 +65,13 @@ typedef struct {
 typedef struct {
     int on;                              /* spec is attached */
     long steps;                          /* steps run in C since Python last had the scalars */
-    int last_time_valid;                 /* fmi2LastSuccessfulTime is last_time, not pythonfmu's */
-    double last_time;
     FastPathSpec spec;
     double snap_x[FAST_MAX_NX];          /* the state before the step, to put back */
     unsigned char snap_info[FAST_MAX_INFO];
 } FastPath;
+
+/* The slave's time: the fast path's while attached, else the slave's own (given). */
+static inline double fast_time(const FastPath *f, double slave_time) { return f->on ? f->spec.time : slave_time; }
 
 #ifndef _WIN32
 /* 1 if the call was answered here (fmi2OK); 0: pass it on, after fast_release. */

@@ -19,7 +19,9 @@
  *    libpython, and numpy's extension modules look its symbols up globally);
  *  - pythonfmu gets the resource folder as a path it can read (any valid file URI,
  *    host_strings.c) and the instance name as UTF-8, or the instance is refused with
- *    NULL; the slave's messages reach the host's logger with '%' escaped.
+ *    NULL; the slave's messages reach the host's logger with '%' escaped;
+ *  - fmi2LastSuccessfulTime and fmi2Terminated are the slave's time and failed state
+ *    (SlaveStatus), not pythonfmu's bookkeeping of the host's calls.
  *
  * crane_fmi/shim_build.py writes shim_config.h, which defines SHIM_LIBPYTHON (the
  * building interpreter's libpython) and SHIM_LIBPYTHON_SONAME (tried where that path
@@ -165,6 +167,15 @@ typedef struct {
     fmi2ValueReference *vr;
 } VrMemo;
 
+/* What the slave keeps here of itself (ctypes twin: crane_fmi.fast_path.SlaveStatus),
+ * for fmi2LastSuccessfulTime and fmi2Terminated: pythonfmu answers those from its own
+ * bookkeeping, the host's requested time after a refused step, NaN before the first
+ * step, and what it was before an fmi2Reset or fmi2SetFMUstate. */
+typedef struct {
+    double time;                    /* where the last completed step ended, or the start */
+    int failed;                     /* the slave is in its failed state */
+} SlaveStatus;
+
 typedef struct {
     fmi2Component inner;            /* pythonfmu's instance */
     fmi2CallbackFunctions cb;       /* the host's callbacks (logger never NULL here) */
@@ -174,6 +185,8 @@ typedef struct {
     State **states;                 /* the states handed out for this instance, not yet freed */
     size_t n_states, cap_states;
     FastPath fast;                  /* TruckCrane's steps in C (fast_path.c) */
+    SlaveStatus slave;              /* written by the slave, once it asked for it */
+    int slave_known;                /* the slave asked (crane_shim_slave_status) */
     VrMemo memo[VR_MEMO];
     unsigned memo_next;
 } Shim;
@@ -229,6 +242,23 @@ static void forward(fmi2ComponentEnvironment env, fmi2String name, fmi2Status st
     s->cb.logger(s->cb.componentEnvironment, s->name, status, category,
                  escaped ? escaped : "(a message of the FMU was dropped: out of memory)");
     free(escaped);
+}
+
+/* The instance whose slave pythonfmu constructs in this thread (fmi2Instantiate,
+ * fmi2Reset): the one crane_shim_slave_status belongs to. */
+static __thread Shim *constructing;
+
+/* Called by the slave's constructor (ctypes, crane_fmi.fast_path.shim_slave_status):
+ * where it keeps its time and failed state, or NULL (not constructed through this
+ * library, or another layout). */
+FMI2_EXPORT SlaveStatus *crane_shim_slave_status(int size)
+{
+    Shim *s = constructing;
+    if (!s || size != (int)sizeof s->slave)
+        return NULL;
+    s->slave.time = 0.0, s->slave.failed = 0;
+    s->slave_known = 1;
+    return &s->slave;
 }
 
 static int is_live(const void *c)
@@ -405,7 +435,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->to_inner = s->cb;
     s->to_inner.logger = forward;
     s->to_inner.componentEnvironment = s;
+    Shim *outer = constructing;
+    constructing = s;
     s->inner = inner_fmi2Instantiate(utf8_name, fmuType, fmuGUID, folder, &s->to_inner, visible, loggingOn);
+    constructing = outer;
     free(folder), free(utf8_name);                      /* pythonfmu keeps copies */
     if (!s->inner) {
         free(s->name);
@@ -490,8 +523,12 @@ fmi2Status fmi2Reset(fmi2Component c)
 {
     SHIM_FAST(c, "fmi2Reset")
     fast_drop(&s->fast);            /* pythonfmu makes a new slave: nothing to hand back */
-    s->fast.last_time_valid = 0;
-    return seen(s, inner_fmi2Reset(s->inner));
+    Shim *outer = constructing;
+    constructing = s;
+    s->slave_known = 0;             /* until the new slave asks */
+    fmi2Status status = inner_fmi2Reset(s->inner);
+    constructing = outer;
+    return seen(s, status);
 }
 
 /* Is every reference one of this FMU's of that type? pythonfmu cannot refuse an unknown
@@ -740,7 +777,6 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (fast_do_step(&s->fast, t, h))
         return fmi2OK;
     fast_release(&s->fast);
-    s->fast.last_time_valid = 0;    /* pythonfmu's lastSuccessfulTime is current again */
     fast_enter(&s->fast);           /* the slave attaches again after a step it completed */
     fmi2Status status = inner_fmi2DoStep(s->inner, t, h, noSetFMUStatePriorToCurrentPoint);
     fast_leave();
@@ -757,19 +793,30 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return seen(s, inner_##f(s->inner, kind, value));                  \
     }
 STATUS(fmi2GetStatus, fmi2Status)
+STATUS(fmi2GetIntegerStatus, fmi2Integer)
+STATUS(fmi2GetStringStatus, fmi2String)
 
-/* pythonfmu's fmi2LastSuccessfulTime does not know the steps run in C: answered here
- * after those */
+/* fmi2LastSuccessfulTime and fmi2Terminated: the slave's time (the fast path's while it
+ * runs the steps) and failed state, as the standalone FMUs answer them; pythonfmu's
+ * answers (SlaveStatus) where the slave did not ask for a SlaveStatus. */
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value)
 {
     SHIM_FAST(c, "fmi2GetRealStatus")
     NEED(value, "fmi2GetRealStatus", "value is NULL")
-    if (kind == fmi2LastSuccessfulTime && s->fast.last_time_valid) {
-        *value = s->fast.last_time;
+    if (kind == fmi2LastSuccessfulTime && s->slave_known) {
+        *value = fast_time(&s->fast, s->slave.time);
         return fmi2OK;
     }
     return seen(s, inner_fmi2GetRealStatus(s->inner, kind, value));
 }
-STATUS(fmi2GetIntegerStatus, fmi2Integer)
-STATUS(fmi2GetBooleanStatus, fmi2Boolean)
-STATUS(fmi2GetStringStatus, fmi2String)
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Boolean *value)
+{
+    SHIM_FAST(c, "fmi2GetBooleanStatus")
+    NEED(value, "fmi2GetBooleanStatus", "value is NULL")
+    if (kind == fmi2Terminated && s->slave_known) {
+        *value = s->slave.failed ? 1 : 0;   /* no step goes on after a refused one */
+        return fmi2OK;
+    }
+    return seen(s, inner_fmi2GetBooleanStatus(s->inner, kind, value));
+}
