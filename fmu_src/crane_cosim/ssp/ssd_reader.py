@@ -6,7 +6,10 @@ unpacked directory.  Further ``.ssd`` files in the package root are variants
 of the system (SSP 1.0); ``variant="NAME"`` reads ``NAME.ssd`` instead of
 SystemStructure.ssd.  Only flat systems (FMU components directly under the
 root system) are supported.  Parameter bindings are read from the components
-and from the system itself (``ssd:System/ssd:ParameterBindings``).
+and from the system itself (``ssd:System/ssd:ParameterBindings``).  Every
+``source`` (FMU, parameter set, mapping) must be a relative path inside the
+package (:func:`package_file`): the package is read here before any engine
+(the runner, Ecos, libcosim) is handed it, so none runs a file from elsewhere.
 
 The fixed step size is read from ``ssd:DefaultExperiment`` annotations of the
 types in :data:`STEP_SIZE_ANNOTATIONS` (the one libcosim reads, this
@@ -17,7 +20,8 @@ given they must agree.
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePosixPath
+from urllib.parse import unquote, urlsplit
 
 from lxml import etree
 
@@ -150,6 +154,37 @@ def _read_connector(node, component_name):
     return Connector(name, kind, type_name, unit)
 
 
+def package_file(directory, source, label):
+    """The file a ``source`` attribute names inside the package ``directory``.
+
+    SSP 1.0 sources are URI references relative to the package root; only those
+    that stay inside the package are accepted (an engine would otherwise run or
+    read a file from anywhere).  Refused, with one line naming the source: any
+    scheme or authority (``file:``, ``http:``, ``//host/``, a drive ``C:``), an
+    absolute path, and a path that climbs out (``../``, percent-encoded or not,
+    or through a symbolic link).
+    """
+    refused = f"{label}: source {source!r} is not inside the package"
+    split = urlsplit(source)
+    if split.scheme or split.netloc:
+        raise SSPError(f"{refused} (a URI with {'scheme ' + repr(split.scheme) if split.scheme else 'a host'}; "
+                       "only a path relative to the package root is allowed)")
+    for form in dict.fromkeys((source, unquote(source))):
+        path = PurePosixPath(form.replace("\\", "/"))
+        if path.is_absolute():
+            raise SSPError(f"{refused} (an absolute path; only a path relative to the package root is allowed)")
+        depth = 0
+        for part in path.parts:
+            depth += -1 if part == ".." else 0 if part == "." else 1
+            if depth < 0:
+                raise SSPError(f"{refused} (it climbs out with '..')")
+    root = Path(directory).resolve()
+    target = (root / source).resolve()
+    if target != root and root not in target.parents:
+        raise SSPError(f"{refused} (it leads to {target} through a symbolic link)")
+    return Path(directory) / source
+
+
 def _missing(directory, name, label, source_folder):
     """The error for a file the package lacks; for a source folder, how to build what the build adds."""
     from crane_cosim import ssp_packages
@@ -167,7 +202,7 @@ def _read_binding(node, directory, owner, source_folder=False):
     label = f"{owner} ParameterBinding"
     if node.get("source"):
         source = node.get("source")
-        if not (directory / source).is_file():
+        if not package_file(directory, source, label).is_file():
             raise _missing(directory, source, label, source_folder)
         root = load_xml(directory / source, label)
         parameter_set = parse_parameter_set(root, source)
@@ -181,7 +216,7 @@ def _read_binding(node, directory, owner, source_folder=False):
     if mapping_node is not None:
         if mapping_node.get("source"):
             mapping_origin = mapping_node.get("source")
-            root = load_xml(directory / mapping_origin, label)
+            root = load_xml(package_file(directory, mapping_origin, f"{label} ParameterMapping"), label)
         else:
             mapping_origin = f"{owner} inline mapping"
             root = mapping_node.find(f"{{{SSM}}}ParameterMapping")
@@ -198,7 +233,7 @@ def _read_component(node, directory, source_folder=False):
     kind = node.get("type", "application/x-fmu-sharedlibrary")
     if kind != "application/x-fmu-sharedlibrary":
         raise SSPError(f"component {name!r}: type {kind!r} is not supported (FMUs only)")
-    fmu_path = directory / source
+    fmu_path = package_file(directory, source, f"component {name!r}")
     if not fmu_path.is_file():
         raise _missing(directory, source, f"component {name!r}: FMU", source_folder)
     connectors = {}
