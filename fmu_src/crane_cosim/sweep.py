@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from truck_crane import stability
-from truck_crane.parameters import PARAMETERS, resolve_parameters
+from truck_crane.parameters import PARAMETERS, ParameterError, resolve_parameters
 from truck_crane.scenarios import HOIST_SPEED, HOIST_START
 from truck_crane.statics import EquilibriumError
 
@@ -66,6 +66,9 @@ AXES = {  # CLI option -> (parameter, unit conversion to SI)
     "load_mass": ("load.mass", 1.0),
     "ground_stiffness": ("ground.stiffness", 1.0),
 }
+#: the option's own unit, in which its errors speak
+AXIS_UNITS = {"boom_length": "m", "luff_deg": "deg", "slew_deg": "deg", "load_mass": "kg",
+              "ground_stiffness": "N/m"}
 RESULT_COLUMNS = ("radius", "statically_stable", "S0.static", "S1.static", "S2.static", "S3.static", "tipping_load",
                   "rated_load", "min_dynamic_support", "dynamic_lift_off", "load_clear_at")
 LIFT_DURATION = 15.0     # s, longest dynamic lift
@@ -392,7 +395,25 @@ def _cases_from_args(args):
         grid = {"boom.length_start": [8.0, 12.0, 16.0],
                 "luff.angle_start": [math.radians(a) for a in (30, 40, 50, 60, 70)]}
     duration = args.lift_duration if args.lift_duration is not None else lift.get("duration", LIFT_DURATION)
-    return grid_cases(grid, fixed), duration, lift.get("hoist_speed", HOIST_SPEED)
+    try:
+        cases = grid_cases(grid, fixed)
+    except ParameterError as exc:
+        raise _option_error(args, exc) from None
+    return cases, duration, lift.get("hoist_speed", HOIST_SPEED)
+
+
+def _option_error(args, exc: ParameterError) -> Exception:
+    """A parameter out of range that an axis option gave, named as the option and in its
+    unit (``--luff-deg 100``), not as the SI parameter; anything else unchanged."""
+    for option, (name, scale) in AXES.items():
+        values = getattr(args, option)
+        if name != exc.name or not values or exc.lo is None or exc.hi is None:
+            continue
+        bad = next((v for v in values if math.isclose(v * scale, float(exc.value), rel_tol=1e-12)), values[0])
+        flag, unit = "--" + option.replace("_", "-"), AXIS_UNITS[option]
+        return SweepError(f"{flag} {bad:g}: outside the allowed range [{exc.lo / scale:.6g}, {exc.hi / scale:.6g}] "
+                          f"{unit} ({name}; see truck-crane params {name})")
+    return exc
 
 
 def _case_label(row) -> str:
