@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+from . import shipped
+
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 PROJECT = Path(__file__).resolve().parents[2]
@@ -43,7 +45,7 @@ SYSTEMS = ("luff_hydraulics", "load_limiter", "tyres")
 AD16_SET = "AD-16"
 CRANE_FMU = "TruckCrane.fmu"
 HYDRAULICS_FMU = "LuffHydraulics.fmu"
-BUILD_COMMAND = "python build_fmu.py"
+BUILD_COMMAND = shipped.BUILD_COMMAND
 """How a user builds the FMUs and the archives into dist/ (quoted in error messages)."""
 
 __all__ = ["SYSTEMS", "BUILD_COMMAND", "ad16_parameter_set", "hydraulics_from_crane", "build_package", "build_all",

@@ -9,6 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..shipped import ShippedNameError, resolve_package
 from .errors import SimulationInterrupted, SSPError
 from .masters import MASTERS
 from .runner import ENGINES, run_ssp
@@ -19,7 +20,8 @@ def build_parser():
     parser = argparse.ArgumentParser(prog="truck-crane ssp", description="Run SSP 1.0 packages on fmpy, Ecos or libcosim.")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="simulate a .ssp archive or unpacked package directory")
-    run.add_argument("package", help="FILE.ssp or a directory with SystemStructure.ssd")
+    run.add_argument("package", help="FILE.ssp, a directory with SystemStructure.ssd, or the name of a "
+                     "shipped package (luff_hydraulics, load_limiter, tyres: built by truck-crane build)")
     run.add_argument("--engine", choices=ENGINES, default="fmpy")
     run.add_argument("--master", choices=MASTERS, default="jacobi",
                      help="coupling algorithm; gauss-seidel steps components in ssd order")
@@ -72,6 +74,7 @@ def main_ssp(argv=None):
     """
     arguments = build_parser().parse_args(argv)
     try:
+        arguments.package = resolve_package(arguments.package)   # a shipped name: its built package
         if arguments.command == "check":
             _check(arguments)
             return 0
@@ -81,7 +84,7 @@ def main_ssp(argv=None):
                          step=arguments.step, stop=arguments.stop, parameter_set=arguments.parameter_set,
                          output=arguments.output, variables=arguments.variables,
                          progress=not arguments.no_progress, variant=arguments.variant)
-    except SSPError as error:
+    except (SSPError, ShippedNameError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except SimulationInterrupted as interruption:
