@@ -1,7 +1,8 @@
 """The ``truck-crane`` command line (also ``python -m crane_cosim``).
 
-Verbs: ``demo``, ``run``, ``sweep``, ``plot``, ``build``, ``ssp`` (the SSP runner,
-:func:`crane_cosim.ssp.main_ssp`).  Exit status: 0 success, 2 bad input (scenario
+Verbs: ``demo``, ``run``, ``sweep``, ``plot``, ``build``, ``chart``, ``animate``,
+``params`` (the parameter table) and ``ssp`` (the SSP runner,
+:func:`crane_cosim.ssp.main_ssp`); ``--version``.  Exit status: 0 success, 2 bad input (scenario
 file, parameter, options; one ``error:`` line on stderr), 1 a failure during a run,
 130 interrupted (the CSV holds every completed row).
 """
@@ -12,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+from crane_fmi.pythonfmu_compat import UnsupportedPythonfmu
 from truck_crane import scenarios
 from truck_crane.api import result_dtype, run_scenario
 from truck_crane.parameters import ParameterError, resolve_parameters
@@ -21,6 +23,8 @@ from truck_crane.statics import EquilibriumError
 from . import animate as animate_module
 from . import build as build_module
 from . import chart as chart_module
+from . import params_cmd
+from . import scenario_files
 from . import sweep as sweep_module
 from .fmu_run import FmuFileError, FmuRunError, ensure_fmu, run_scenario_fmu
 from .interrupts import DeferredInterrupt
@@ -56,11 +60,27 @@ def _add_fmu_option(p):
                    help="TruckCrane FMU to use (default: dist/TruckCrane.fmu, built when missing or stale)")
 
 
+def version() -> str:
+    """The installed distribution's version (``truck-crane-fmu``), from its metadata."""
+    from importlib.metadata import PackageNotFoundError, version as dist_version
+    try:
+        return dist_version("truck-crane-fmu")
+    except PackageNotFoundError:       # run from a source tree without an install
+        return "unknown (not installed)"
+
+
+#: the scenario format, as ``run --help`` shows it: the module's own description
+SCENARIO_FORMAT = scenario_files.__doc__.split("Format (all values SI)::", 1)[1].split(
+    "A repeated time", 1)[0].rstrip()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="truck-crane",
         description="Truck-crane dynamics (Mijailovic, AD-16) as an FMU: demo, scenario runs, "
                     "stability sweeps, plots, FMU builds and SSP systems.")
+    parser.add_argument("--version", action="version",
+                        version=f"truck-crane {version()} (Python {sys.version.split()[0]})")
     verbs = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
 
     demo = verbs.add_parser("demo", help="build the FMU if needed and run the Table 1 case 1 lift through it",
@@ -73,8 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("-v", "--verbose", action="store_true", help="list the FMU's contents when it is built")
 
     run = verbs.add_parser("run", help="run a scenario file (TOML)",
-                           description="Run a scenario TOML file (format: README.md, 'Scenario files'). "
-                                       "A bare name such as table1_case3 is a shipped scenario.")
+                           formatter_class=argparse.RawDescriptionHelpFormatter,
+                           description="Run a scenario TOML file. A bare name such as table1_case3 is a "
+                                       "shipped scenario (the shipped files are examples: "
+                                       f"{scenario_dir()}).",
+                           epilog="scenario file format (all values SI):\n" + SCENARIO_FORMAT
+                                  + "\n\nparameter names, units and ranges: truck-crane params [PATTERN];"
+                                    "\ninputs for [commands]: truck-crane params --kind input")
     run.add_argument("scenario", metavar="SCENARIO", help="a scenario TOML file or a shipped scenario's name")
     run.add_argument("--out", default="out", help="output folder (default: ./out)")
     run.add_argument("--engine", choices=("api", "fmu"), default="api",
@@ -103,7 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     build = verbs.add_parser("build", help="build the three FMUs and the SSP packages into dist/",
                              description="Build TruckCrane.fmu, LuffHydraulics.fmu, CraneController.fmu "
                                          "and the SSP packages (luff_hydraulics.ssp, load_limiter.ssp, "
-                                         "tyres.ssp) into dist/; the same as python build_fmu.py.")
+                                         "tyres.ssp) into dist/ (or --dest), and their standalone "
+                                         "flavour into dist/standalone/.")
     build_module.add_arguments(build)
 
     chart = verbs.add_parser("chart", help="rated-load chart: capacity over radius per boom length, outriggers and tyres",
@@ -120,19 +146,38 @@ def build_parser() -> argparse.ArgumentParser:
                                         "on PATH.")
     animate_module.add_arguments(anim)
 
-    verbs.add_parser("ssp", help="SSP packages: ssp run FILE.ssp ..., ssp check FILE.ssp (see ssp --help)",
+    params = verbs.add_parser("params", help="the parameters: name, value, unit, range, description",
+                              description="Print the parameters a scenario's [parameters] (and the FMU) "
+                                          "accept: name, default value, unit, allowed range and "
+                                          "description, from the FMU's variable table.")
+    params_cmd.add_arguments(params)
+
+    verbs.add_parser("ssp", help="SSP packages: ssp run FILE.ssp|NAME ..., ssp check FILE.ssp (see ssp --help)",
                      add_help=False)
     return parser
 
 
 # ------------------------------------------------------------------------ verbs
 def _resolve_scenario_path(text: str) -> Path:
-    """A file path, or the name of a shipped scenario (``table1_case1``)."""
+    """A scenario file, or the name of a shipped scenario (``table1_case1``).
+
+    An existing file is always that file. A bare name (no suffix, no folder) of a
+    shipped scenario is the shipped file, also where the working directory has a
+    folder of that name (an earlier run's ``--out table1_case1``, say): a folder is
+    never a scenario, so a note line names the file used instead of an error."""
     path = Path(text)
+    if path.is_file():
+        return path
+    bare = path.suffix == "" and len(path.parts) == 1
     shipped = scenario_dir() / f"{text}.toml"
-    if not path.exists() and path.suffix == "":
-        if shipped.exists():
-            return shipped
+    if bare and shipped.is_file():
+        if path.exists():
+            print(f"note: {text}: the shipped scenario {shipped} (./{text} is a folder, not a scenario file)",
+                  file=sys.stderr)
+        return shipped
+    if path.is_dir():
+        raise UsageError(f"{text}: a folder, not a scenario file")
+    if bare:
         names = sorted(p.stem for p in scenario_dir().glob("*.toml"))
         raise UsageError(f"{text}: no such scenario file or shipped scenario (shipped: {', '.join(names)})")
     return path
@@ -297,7 +342,7 @@ def cmd_chart(args) -> int:
 
 
 VERBS = {"demo": cmd_demo, "run": cmd_run, "plot": cmd_plot, "build": cmd_build, "sweep": cmd_sweep,
-         "chart": cmd_chart, "animate": cmd_animate}
+         "chart": cmd_chart, "animate": cmd_animate, "params": params_cmd.main_params}
 
 
 def main(argv=None) -> int:
@@ -312,10 +357,10 @@ def main(argv=None) -> int:
     try:
         return VERBS[args.verb](args)
     except (ScenarioFileError, ParameterError, SweepError, UsageError, FileNotFoundError,
-            chart_module.ChartError, FmuFileError) as exc:
+            chart_module.ChartError, FmuFileError, params_cmd.ParamsError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except (RunFailed, CsvWriteError) as exc:
+    except (RunFailed, CsvWriteError, UnsupportedPythonfmu) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:            # disk full, file size limit, permissions: one line

@@ -28,6 +28,7 @@ A repeated time in ``times`` makes a step.  Malformed files raise
 """
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -144,7 +145,9 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     for pname, value in parameters.items():
         key = f"parameters.{_quote(pname)}"
         if pname not in PARAMETERS:
-            r.fail(key, "is not a parameter of the model (see docs/fmu.md or truck_crane.parameters)")
+            close = difflib.get_close_matches(pname, PARAMETERS, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            r.fail(key, f"is not a parameter of the model ({hint}the names: truck-crane params)")
         r.number(key, value)
 
     commands = data.get("commands", {})
