@@ -159,7 +159,12 @@ def calibrate_bounded(start=None, backend: str = "auto", log=print, base=None) -
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m truck_crane.calibration", description=__doc__.split("\n")[0])
+    # help: the first paragraph of the module text and what a run prints (it runs the
+    # fit only without --help: some hundred simulations)
+    paragraphs = __doc__.split("\n\n")
+    ap = argparse.ArgumentParser(prog="python -m truck_crane.calibration", description=" ".join(paragraphs[:2]),
+                                 epilog=paragraphs[-1].replace("Run ``python -m truck_crane.calibration "
+                                                               "[--bounded]`` to reproduce; it", "A run"))
     ap.add_argument("--bounded", action="store_true",
                     help=f"physical hoist start: speed <= {BOUNDED_SPEED_MAX} m/s, rope force <= "
                          f"{BOUNDED_FORCE_MAX} x hook load")
