@@ -39,7 +39,8 @@ def test_calibration_help_prints_help_and_does_not_calibrate():
                           text=True, timeout=30, env=dict(os.environ, PYTHONPATH=str(ROOT / "fmu_src")))
     assert done.returncode == 0 and done.stdout.startswith("usage: python -m truck_crane.calibration")
     assert "--bounded" in done.stdout
-    assert "residuals" not in done.stdout + done.stderr        # no fit step ran
+    # no fit step ran (each logs "EI_v <value> ..."), nothing was fitted
+    assert not re.search(r"EI_v \d", done.stdout + done.stderr) and "fitted:" not in done.stdout
 
 
 @pytest.mark.parametrize("verb", VERBS)
