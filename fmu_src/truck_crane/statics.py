@@ -208,6 +208,40 @@ def _small(r) -> bool:
     return bool(np.all(np.abs(r) <= RESIDUAL_TOL))
 
 
+#: a deflection of an elastic coordinate (ELASTIC_COORDS order) beyond which the
+#: statics' closest point is called soft: 0.1 m of a support or chassis beam, 0.1 rad
+#: of the boom tip or the slewing bearing (the AD-16 crane's are mm and mrad)
+SOFT_LIMIT = 0.1
+#: what each elastic coordinate is, for the message (ELASTIC_COORDS order)
+_DEFLECTIONS = ("support S0 is compressed {} m", "support S1 is compressed {} m",
+                "support S2 is compressed {} m", "support S3 is compressed {} m",
+                "the front chassis beam deflects {} m", "the rear chassis beam deflects {} m",
+                "the longitudinal chassis beam deflects {} m", "the boom tip dips {} rad in the slewing plane",
+                "the boom tip dips {} rad in the luffing plane", "the slewing bearing tilts {} rad")
+_SIDE_NAMES = ("S0 and S1 (front)", "S2 and S3 (rear)", "S0 and S2 (left)", "S1 and S3 (right)")
+
+
+def found_at(y) -> str:
+    """What the statics found at the closest point a failed solve reached (``y``: its
+    unknowns, the elastic coordinates first): a side of supports lifted off (the crane
+    tips), else the largest deflection beyond :data:`SOFT_LIMIT` (too soft, not
+    tipping), else neither. crane_statics.c's found_at says the same."""
+    off = np.asarray(y[:4]) <= 0.0
+    for (a, b), side in zip(((0, 1), (2, 3), (0, 2), (1, 3)), _SIDE_NAMES):
+        if off[a] and off[b]:
+            return f"at the solver's closest point supports {side} have lifted off: the crane tips"
+    worst, most = -1, 1.0
+    for i in range(len(ELASTIC_COORDS)):     # the first largest; a NaN never counts
+        ratio = abs(float(y[i])) / SOFT_LIMIT
+        if ratio > most:
+            worst, most = i, ratio
+    if worst >= 0:
+        deflection = _DEFLECTIONS[worst].format(f"{abs(float(y[worst])):.2g}")
+        return (f"at the solver's closest point no side of supports has lifted (it does not tip) and "
+                f"{deflection}: the structure is too soft for this load")
+    return "at the solver's closest point no side of supports has lifted and every deflection is small"
+
+
 def _scipy_root(residual, jacobian, y0, why: str, required: bool = True):
     """The fallback: scipy's hybrid Powell method from the same start (logged). Its
     root; if it finds none, EquilibriumError (``required``) or None."""
@@ -217,7 +251,6 @@ def _scipy_root(residual, jacobian, y0, why: str, required: bool = True):
         log.info("static equilibrium: Newton: %s; scipy.optimize.root: %s", why, sol.message)
         if not required:
             return None
-        raise EquilibriumError(f"no static equilibrium found ({why}; {sol.message}); "
-                               "the crane may tip over with this load and configuration")
+        raise EquilibriumError(f"no static equilibrium found ({why}; {sol.message}); {found_at(sol.x)}")
     log.info("static equilibrium: Newton: %s; solved by the scipy.optimize.root fallback", why)
     return sol.x

@@ -8,6 +8,7 @@
  *     root_fallback()           _scipy_root (scipy.optimize.root "hybr": crane_hybrj,
  *                               crane_powell.c, MINPACK's hybrj as scipy runs it)
  *     side_lifted(), small()    _side_lifted, _small
+ *     found_at()                found_at (what a failed solve's closest point shows)
  *     crane_initial_state()     initial_state
  *     crane_unloaded_q8()       unloaded_static_state(model)[0][8]
  *
@@ -154,6 +155,48 @@ static int side_lifted(const double *support)
         if (support[pairs[k][0]] <= 0.0 && support[pairs[k][1]] <= 0.0)
             return 1;
     return 0;
+}
+
+/* statics.SOFT_LIMIT: a deflection beyond which the closest point is called soft */
+#define SOFT_LIMIT 0.1
+
+/* statics.found_at: what the closest point y (elastic coordinates first) of a failed
+ * solve shows: a side of supports lifted (the crane tips), else the largest deflection
+ * beyond SOFT_LIMIT (too soft), else neither; the same words */
+static void found_at(const double *y, char *buf, size_t n)
+{
+    static const int pairs[4][2] = {{0, 1}, {2, 3}, {0, 2}, {1, 3}};
+    static const char *const sides[4] = {"S0 and S1 (front)", "S2 and S3 (rear)", "S0 and S2 (left)",
+                                         "S1 and S3 (right)"};
+    static const char *const what[10][2] = {
+        {"support S0 is compressed ", " m"}, {"support S1 is compressed ", " m"},
+        {"support S2 is compressed ", " m"}, {"support S3 is compressed ", " m"},
+        {"the front chassis beam deflects ", " m"}, {"the rear chassis beam deflects ", " m"},
+        {"the longitudinal chassis beam deflects ", " m"},
+        {"the boom tip dips ", " rad in the slewing plane"}, {"the boom tip dips ", " rad in the luffing plane"},
+        {"the slewing bearing tilts ", " rad"}};
+    double most = 1.0;
+    int k, worst = -1;
+    for (k = 0; k < 4; k++)
+        if (y[pairs[k][0]] <= 0.0 && y[pairs[k][1]] <= 0.0) {
+            snprintf(buf, n, "at the solver's closest point supports %s have lifted off: the crane tips",
+                     sides[k]);
+            return;
+        }
+    for (k = 0; k < 10; k++) {           /* the first largest; a NaN never counts */
+        const double ratio = fabs(y[k]) / SOFT_LIMIT;
+        if (ratio > most) {
+            worst = k;
+            most = ratio;
+        }
+    }
+    if (worst >= 0)
+        snprintf(buf, n, "at the solver's closest point no side of supports has lifted (it does "
+                         "not tip) and %s%.2g%s: the structure is too soft for this load",
+                 what[worst][0], fabs(y[worst]), what[worst][1]);
+    else
+        snprintf(buf, n, "at the solver's closest point no side of supports has lifted and every "
+                         "deflection is small");
 }
 
 static double dot(int n, const double *a, const double *b)
@@ -355,9 +398,10 @@ int crane_initial_state(crane_model_store *s, double *x0, double *u0, char *msg,
     if (newton(&st, y, why, sizeof why) != 0) {
         memcpy(y, y0, sizeof y);
         if (!root_fallback(&st, y, message, sizeof message)) {
+            char found[320];
+            found_at(y, found, sizeof found);
             if (msg != NULL && n > 0)
-                snprintf(msg, n, "no static equilibrium found (%s; %s); the crane may tip over with this "
-                                 "load and configuration", why, message);
+                snprintf(msg, n, "no static equilibrium found (%s; %s); %s", why, message, found);
             return 1;
         }
     } else if (side_lifted(y)) {
