@@ -21,7 +21,9 @@ def load_kernels(backend: str = "auto"):
     ----------
     backend : {"auto", "native", "python"}
         ``auto`` uses the compiled library when one matching this platform and the
-        generated source exists and falls back, with a logged notice, to Python.
+        generated source exists and falls back, with a logged notice, to Python; where
+        a library is there but unusable, ``native_unusable`` of the namespace says why
+        (the FMU logs it as a warning), else it is None.
         The environment variable ``TRUCK_CRANE_BACKEND`` (``native`` or ``python``)
         overrides ``auto``: the way to choose the kernels inside an FMU.
     """
@@ -30,6 +32,7 @@ def load_kernels(backend: str = "auto"):
         source, backend = "TRUCK_CRANE_BACKEND", os.environ["TRUCK_CRANE_BACKEND"]
     if backend not in ("auto", "native", "python"):
         raise ValueError(f"{source} = {backend!r} is not one of 'auto', 'native', 'python'")
+    unusable = None
     if backend in ("auto", "native"):
         try:
             from .native import load_native
@@ -38,9 +41,11 @@ def load_kernels(backend: str = "auto"):
             if backend == "native":
                 raise
             log.info("native crane kernel not available (%s); using the Python kernel", exc)
+            if getattr(exc, "unusable_library", False):       # there, but broken: worth a word
+                unusable = f"native crane kernel not usable ({exc}); the Python kernels run instead"
     from .generated import crane_eom
     return types.SimpleNamespace(
         name="python", P_NAMES=crane_eom.P_NAMES, generators=crane_eom.generators,
         potential=crane_eom.potential, dissipation=crane_eom.dissipation,
         cylinder=crane_eom.cylinder, chassis=crane_eom.chassis,
-        point_masses=crane_eom.point_masses)
+        point_masses=crane_eom.point_masses, native_unusable=unusable)

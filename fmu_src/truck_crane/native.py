@@ -80,7 +80,7 @@ from .native_build import build_native, library_path   # noqa: F401  (public API
 
 log = LazyLogger(__name__)     # logging: imported at the first message
 
-__all__ = ["build_native", "load_native", "library_path", "check_step", "NativeStepper"]
+__all__ = ["build_native", "load_native", "library_path", "check_step", "NativeStepper", "NativeLibraryError"]
 
 KERNEL_NAMES = ("generators", "potential", "dissipation", "cylinder", "chassis", "point_masses")
 
@@ -89,6 +89,14 @@ KERNEL_NAMES = ("generators", "potential", "dissipation", "cylinder", "chassis",
 # library again from each (bench/bench_memory.py: 718 -> 550 kB per simulate_fmu call).
 _lock = sys.__dict__.setdefault("_truck_crane_native_lock", threading.Lock())
 _cache: dict[str, types.SimpleNamespace] = sys.__dict__.setdefault("_truck_crane_native_libraries", {})
+
+
+class NativeLibraryError(OSError):
+    """A library is there under this platform's and these sources' name, but it is not
+    usable (e.g. it lacks the kernels' symbols): backend "auto" falls back to the
+    Python kernels, and the FMU says so in its log (unlike a platform without one)."""
+
+    unusable_library = True
 
 
 def _ptr(a: np.ndarray) -> int:
@@ -128,6 +136,13 @@ def load_native() -> types.SimpleNamespace:
         if key in _cache:
             return _cache[key]
         lib = native_build.load_library()
+        # a library of other sources, or a damaged one, under this hash's name: an
+        # OSError like a missing library, so that backend "auto" falls back to Python
+        # (ctypes raises AttributeError at the first lookup of an absent symbol)
+        absent = [f"crane_{name}" for name in KERNEL_NAMES if not hasattr(lib, f"crane_{name}")]
+        if absent:
+            raise NativeLibraryError(f"{lib._name} lacks the symbols {', '.join(absent)}: not the "
+                                     "crane kernel of these sources")
         p_names, kernel_sizes = native_build.kernel_layout()
         missing = set(KERNEL_NAMES) - set(kernel_sizes)
         if missing:
