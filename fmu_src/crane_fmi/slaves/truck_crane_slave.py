@@ -8,18 +8,56 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from crane_fmi.fast_path import FastPath, shim_attach_function
-from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, INPUT_BLOCK, INPUT_VRS, OUTPUT_BLOCK, TABLE
-from truck_crane.parameters import ParameterError, resolve_parameters
 from truck_crane.signals import INPUT_INDEX
-from truck_crane.simulator import CraneSimulator
 
-_FOREIGN = _fmu.check(("crane_fmi.slave_base", "truck_crane.simulator"))
+# The parameter table (truck_crane/data/ad16.toml) is read at import. A damaged one
+# must not stop the class from loading (pythonfmu answers that with fmi2Fatal and a
+# traceback): the class then has the inputs and outputs only, and initialization
+# refuses with fmi2Error and one line naming the file and, for TOML, the line.
+# (Plain statements and a default argument: pythonfmu runs this file again at every
+# instantiation with new locals, see crane_fmi.pythonfmu_compat.)
+try:
+    from crane_fmi.tables.truck_crane import DEFAULT_EXPERIMENT, INPUT_BLOCK, INPUT_VRS, OUTPUT_BLOCK, TABLE
+    from truck_crane.parameters import ParameterError, resolve_parameters
+    from truck_crane.simulator import CraneSimulator
+    _TABLE_PROBLEM = ""
+except (OSError, ValueError, KeyError, TypeError) as _exc:     # TOMLDecodeError is a ValueError
+    import truck_crane as _package
+    from crane_fmi.variables import VariableTable, boolean_output, real_input, real_output
+    from truck_crane.signals import INPUTS as _INPUTS, OUTPUTS as _OUTPUTS
+    import numpy as _np
+    _TABLE_FILE = _os.path.join(_os.path.dirname(_os.path.abspath(_package.__file__)), "data", "ad16.toml")
+    _TABLE_PROBLEM = (f"the parameter table {_TABLE_FILE} cannot be read: "
+                      + (f"not valid TOML ({_exc})" if type(_exc).__name__ == "TOMLDecodeError"
+                         else f"{type(_exc).__name__}: {_exc}")
+                      + "; extract the FMU again, or rebuild it (truck-crane build)")
+    _variables = []
+    for _s in _INPUTS:
+        _variables.append(real_input(_s.name, _s.unit, _s.description or _s.name, 0.0))
+    for _s in _OUTPUTS:
+        _variables.append(boolean_output(_s.name, _s.description or _s.name) if _s.type == "Boolean"
+                          else real_output(_s.name, _s.unit, _s.description or _s.name))
+    TABLE = VariableTable(_variables)          # the same value references as the full table's
+    INPUT_VRS = _np.arange(len(_INPUTS), dtype=_np.intp)
+    INPUT_BLOCK, OUTPUT_BLOCK = slice(0, len(_INPUTS)), slice(len(_INPUTS), len(_INPUTS) + len(_OUTPUTS))
+    DEFAULT_EXPERIMENT = (0.0, 20.0, 0.01)    # crane_fmi.tables.truck_crane's
+    CraneSimulator = None
+
+    class ParameterError(ValueError):
+        """The table's problem, refused as a parameter check's would be."""
+
+    def resolve_parameters(values, problem=_TABLE_PROBLEM):
+        raise ParameterError(problem)
+
+_FOREIGN = _fmu.check(("crane_fmi.slave_base", "truck_crane.simulator") if not _TABLE_PROBLEM
+                      else ("crane_fmi.slave_base",))
 
 
 #: outputs q[11], q[12], q[13], q[15] and the start parameters of those drive coordinates
 _START_OUTPUTS = [TABLE.value_reference(f"q[{i}]") for i in (11, 12, 13, 15)]
-_START_PARAMETERS = [TABLE.value_reference(n) for n in ("slew.angle_start", "luff.angle_start",
-                                                        "hoist.rope_length_start", "boom.length_start")]
+_START_PARAMETERS = _START_OUTPUTS if _TABLE_PROBLEM else [   # no parameters: the outputs stay
+    TABLE.value_reference(n) for n in ("slew.angle_start", "luff.angle_start", "hoist.rope_length_start",
+                                       "boom.length_start")]
 
 
 class TruckCrane(TableSlave, Fmi2Slave, metaclass=_fmu.metaclass):
@@ -105,7 +143,10 @@ class TruckCrane(TableSlave, Fmi2Slave, metaclass=_fmu.metaclass):
             self.values[hoist_force] = self.simulator.inputs[INPUT_INDEX["hoist.force"]]
         self.simulator.set_inputs(self.values[INPUT_BLOCK])
         self.values[OUTPUT_BLOCK] = self.simulator.outputs(copy=False)
-        kernel = getattr(getattr(self.simulator.model, "eom", None), "name", "unknown")
+        eom = getattr(self.simulator.model, "eom", None)
+        kernel = getattr(eom, "name", "unknown")
+        if getattr(eom, "native_unusable", None):       # a broken library: the one line that says so
+            self.log(f"{self.instance_name}: {eom.native_unusable}", Fmi2Status.warning)
         self.log(f"{self.instance_name}: initialized at t={self.time:g} s, {kernel} kernel, "
                  f"truck_crane from {_os.path.dirname(CraneSimulator.__init__.__code__.co_filename)}", Fmi2Status.ok)
 
