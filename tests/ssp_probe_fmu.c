@@ -2,8 +2,10 @@
  *
  * It has what FMUs nobody here wrote have and ours do not (Integer, Boolean, String and
  * Enumeration variables), one parameter that changes an output (y = gain * t), and a way
- * to crash the engine that runs it: fmi2DoStep from t >= crash_time raises SIGSEGV, as a
- * faulty FMU would, so the tests can check what the engine's host makes of it.
+ * to crash the engine that runs it: fmi2DoStep from t >= crash_time, and fmi2Instantiate
+ * for the guid {ssp-probe-crash-on-load} (the same library with another model description),
+ * raise SIGSEGV, as a faulty FMU would, so the tests can check what the engine's host makes
+ * of it.
  *
  * Value references (the model description is written by tests/ssp_probe_fmu.py):
  *   Real     0 gain (parameter), 1 crash_time (parameter), 2 y (output), 3 u (input),
@@ -66,7 +68,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
                                      fmi2Boolean logging) {
     Probe *p;
     (void)resources; (void)functions; (void)visible; (void)logging;
-    if (name == NULL || guid == NULL || type != fmi2CoSimulation || strcmp(guid, "{ssp-probe-1}") != 0)
+    if (name == NULL || guid == NULL || type != fmi2CoSimulation)
+        return NULL;
+    if (strcmp(guid, "{ssp-probe-crash-on-load}") == 0)
+        raise(SIGSEGV);              /* the deliberate crash while the engine loads the package */
+    if (strcmp(guid, "{ssp-probe-1}") != 0)
         return NULL;
     p = calloc(1, sizeof *p);
     if (p == NULL)

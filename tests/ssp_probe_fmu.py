@@ -64,16 +64,24 @@ MODEL_DESCRIPTION = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def build_probe(folder: Path) -> Path:
-    """``folder/Probe.fmu``, compiled from tests/ssp_probe_fmu.c (about 0.2 s)."""
+CRASH_ON_LOAD_GUID = "{ssp-probe-crash-on-load}"
+
+
+def build_probe(folder: Path, crash_on_load=False) -> Path:
+    """``folder/Probe.fmu`` compiled from tests/ssp_probe_fmu.c (about 0.2 s); with
+    ``crash_on_load``, ``folder/CrashOnLoad.fmu``: the same library, whose fmi2Instantiate
+    crashes for the guid of its model description."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     library = folder / "Probe.so"
-    subprocess.run(["gcc", *CFLAGS, "-shared", "-o", str(library), str(SOURCE)], check=True,
-                   capture_output=True, text=True)
-    fmu = folder / "Probe.fmu"
+    if not library.is_file():
+        subprocess.run(["gcc", *CFLAGS, "-shared", "-o", str(library), str(SOURCE)], check=True,
+                       capture_output=True, text=True)
+    fmu = folder / ("CrashOnLoad.fmu" if crash_on_load else "Probe.fmu")
+    description = MODEL_DESCRIPTION.replace("{ssp-probe-1}", CRASH_ON_LOAD_GUID) if crash_on_load else \
+        MODEL_DESCRIPTION
     with zipfile.ZipFile(fmu, "w") as archive:
-        archive.writestr("modelDescription.xml", MODEL_DESCRIPTION)
+        archive.writestr("modelDescription.xml", description)
         archive.write(library, "binaries/linux64/Probe.so")
     return fmu
 
@@ -110,13 +118,13 @@ def _connect(system, start, end):
     _element(connections, SSD, "Connection", startElement=a, startConnector=b, endElement=c, endConnector=d)
 
 
-def probe_ssd(source="resources/Probe.fmu", binding=None, stop=0.1, name="probe") -> bytes:
+def probe_ssd(source="resources/Probe.fmu", binding=None, stop=0.1, name="probe", component="Probe") -> bytes:
     """A package of one Probe fed by itself (y -> u), step :data:`STEP`, as written for every engine."""
     nsmap = {"ssd": SSD, "ssc": SSC, "osp": OSP}
     root = etree.Element(f"{{{SSD}}}SystemStructureDescription", nsmap=nsmap, version="1.0", name=name)
     system = _element(root, SSD, "System", name=name)
-    probe_component(_element(system, SSD, "Elements"), source, binding)
-    _connect(system, "Probe.y", "Probe.u")
+    probe_component(_element(system, SSD, "Elements"), source, binding, component)
+    _connect(system, f"{component}.y", f"{component}.u")
     experiment = _element(root, SSD, "DefaultExperiment", startTime="0.0", stopTime=repr(float(stop)))
     annotation = _element(_element(experiment, SSD, "Annotations"), SSC, "Annotation",
                           type="com.opensimulationplatform")
@@ -134,9 +142,11 @@ def write_archive(path: Path, members: dict, files: dict = ()) -> Path:
     return Path(path)
 
 
-def probe_package(path: Path, fmu: Path, parameters: dict | None = None, set_name="probe", stop=0.1) -> Path:
+def probe_package(path: Path, fmu: Path, parameters: dict | None = None, set_name="probe", stop=0.1,
+                  component="Probe") -> Path:
     """The Probe package as a .ssp, its parameters (if any) in ``probe.ssv`` named ``set_name``."""
-    members = {"SystemStructure.ssd": probe_ssd(binding="probe.ssv" if parameters else None, stop=stop)}
+    members = {"SystemStructure.ssd": probe_ssd(binding="probe.ssv" if parameters else None, stop=stop,
+                                                component=component)}
     if parameters:
         members["probe.ssv"] = parameter_set(set_name, parameters)
     return write_archive(path, members, {"resources/Probe.fmu": fmu})

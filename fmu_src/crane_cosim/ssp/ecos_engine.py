@@ -29,8 +29,9 @@ take one step too many); Ecos's own clock accumulates ``t += h``, but the
 result rows carry the exact grid times of the runner.
 
 Failures: Ecos 0.7 ignores the status of ``fmi2DoStep`` (a refusing FMU just
-keeps its values) and passes no FMU log messages on.  Ecos runs in this
-process, and the shipped FMUs are pythonfmu FMUs whose Python slaves log
+keeps its values) and passes no FMU log messages on.  Ecos runs in the
+process that builds this engine (the runner's child process,
+:mod:`~crane_cosim.ssp.engine_process`), and the shipped FMUs are pythonfmu FMUs whose Python slaves log
 through ``pythonfmu.Fmi2Slave.log``; while the engine runs, that method also
 hands every message of status error or fatal to :class:`PythonfmuErrors`, and
 a step after which an FMU has logged one fails with the FMU's first message.
@@ -241,6 +242,9 @@ class EcosEngine:
         for full_name in self.recorded:
             component, variable = full_name.split(".", 1)
             self._types[full_name] = plan.components[component].variables[variable].type
+            if self._types[full_name] == "Enumeration":
+                raise SSPError(f"{full_name!r} is an Enumeration: Ecos 0.7 has no property for those "
+                               "(record it with the fmpy engine)")
         self._directory = tempfile.TemporaryDirectory(prefix="ecos_ssp_")
         self._errors = PythonfmuErrors()
         self.as_written_set = ecos_reads_as_written(plan)

@@ -13,6 +13,7 @@ from tqdm import tqdm
 from ..drive import GridError, Recorder, TimeGrid, drive
 from ..interrupts import DeferredInterrupt
 from ..results_csv import CsvWriter
+from . import engine_process
 from .columns import result_columns, result_dtype
 from .errors import SSPError, SimulationInterrupted
 from .masters import MASTERS, FixedStepMaster
@@ -37,13 +38,17 @@ def time_grid(start_time, stop_time, step_size):
         raise SSPError(str(error)) from None
 
 
-def _make_engine(engine, plan, columns, master, step_size, path):
+def _make_engine(engine, plan, columns, master, step_size, path, variant):
     recorded = [name for name, _ in columns]
     if engine == "fmpy":
         return FixedStepMaster(plan, recorded, master)
     if engine in ("ecos", "libcosim") and master != "jacobi":
         raise SSPError(f"the {'Ecos' if engine == 'ecos' else 'libcosim'} engine has only a Jacobi master "
                        f"(fixed_step_algorithm), not {master!r}")
+    if engine in ("ecos", "libcosim") and engine_process.SUPPORTED:
+        # a crash of the engine (or of an FMU inside it) ends the child, not this run
+        return engine_process.EngineProcess(engine, path, plan.structure.directory, variant, plan.parameter_set,
+                                            recorded, step_size)
     if engine == "ecos":
         from .ecos_engine import EcosEngine
         return EcosEngine(plan, recorded, step_size)
@@ -99,7 +104,10 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
     RuntimeError
         When an FMU or the engine fails during the run (the message quotes the
         FMU's own log message where it gave one); the CSV holds every
-        completed step.
+        completed step.  Ecos and libcosim run in a child process
+        (:mod:`~crane_cosim.ssp.engine_process`): an engine that crashes raises
+        :class:`~crane_cosim.ssp.engine_process.EngineCrashed` naming the
+        engine and the signal.
     """
     if master not in MASTERS:
         raise SSPError(f"unknown master {master!r}; choose one of {', '.join(MASTERS)}")
@@ -114,7 +122,7 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
     grid = time_grid(start_time, stop_time, step_size)
     columns = result_columns(plan, variables)
     names = [name for name, _ in columns]
-    simulation = _make_engine(engine, plan, columns, master, step_size, path)
+    simulation = _make_engine(engine, plan, columns, master, step_size, path, variant)
 
     def read():
         values = simulation.read_recorded()
@@ -139,4 +147,7 @@ def run_ssp(path, engine="fmpy", master="jacobi", step=None, stop=None, paramete
         if writer is not None:
             writer.close()
         simulation.close()
+    closing_error = getattr(simulation, "closing_error", None)
+    if closing_error is not None:           # the run is complete, its CSV written
+        raise closing_error
     return recorder.result()

@@ -1,0 +1,134 @@
+"""Ecos and libcosim run in a child process.
+
+Issue 23 item 14: an engine that crashes (Ecos segfaults on the Reference-FMUs'
+Feedthrough.fmu) took the run with it: exit status 139, no message. Now the crash is one
+error line naming the engine and the signal, exit status 1, and the rows delivered before
+it are in the CSV. The crash is Probe.fmu's (tests/ssp_probe_fmu.c), on purpose: in
+fmi2DoStep from t = 0.03 s, or in fmi2Instantiate. A foreign-shaped FMU (Integer, Boolean,
+String, Enumeration variables) beside the crane runs in every engine, with the same
+results in the child process as in this one.
+
+Crash runs go through the command line in a subprocess, so that a crash that is not
+contained fails the test instead of ending pytest.
+"""
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crane_cosim.ssp import engine_process, run_ssp
+from ssp_probe_fmu import beside_the_crane, build_probe, probe_package
+from standalone_truck_crane_lib import flavour_dirs  # noqa: F401  (session fixture)
+
+ROOT = Path(__file__).resolve().parents[1]
+EXTERNAL = ("ecos", "libcosim")
+NAMES = {"ecos": "Ecos", "libcosim": "libcosim"}
+pytestmark = pytest.mark.skipif(not engine_process.SUPPORTED, reason="the engines' child process is POSIX only")
+
+
+@pytest.fixture(scope="module")
+def probes(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("probe")
+    return {"probe": build_probe(folder), "crash_on_load": build_probe(folder, crash_on_load=True),
+            "folder": folder}
+
+
+def _cli(tmp_path, package, engine, *options):
+    output = tmp_path / "out" / f"{engine}.csv"
+    proc = subprocess.run([sys.executable, "-m", "crane_cosim.ssp", "run", str(package), "--engine", engine,
+                           "--no-progress", "-o", str(output), *options], capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT / "fmu_src")})
+    return proc, output
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("engine", EXTERNAL)
+def test_an_engine_crashing_mid_run_is_one_error_line_and_the_rows_stay(engine, probes, tmp_path):
+    package = probe_package(tmp_path / "crash.ssp", probes["probe"], {"crash_time": 0.03})
+    proc, output = _cli(tmp_path, package, engine)
+    assert proc.returncode == 1, (proc.returncode, proc.stderr[-2000:])
+    assert proc.stderr.strip().splitlines() == [
+        f"error: RuntimeError: the {NAMES[engine]} engine crashed while stepping from t=0.03 s: "
+        "its process was killed by SIGSEGV (signal 11)"]
+    rows = _rows(output)
+    assert [float(r["time"]) for r in rows] == pytest.approx([0.0, 0.01, 0.02, 0.03], abs=1e-12)
+    assert [float(r["Probe.y"]) for r in rows] == pytest.approx([0.0, 0.01, 0.02, 0.03], abs=1e-12)
+    assert sorted(p.name for p in output.parent.iterdir()) == [output.name]     # no partial file
+
+
+@pytest.mark.parametrize("engine", EXTERNAL)
+def test_an_engine_crashing_while_it_loads_is_one_error_line_and_no_file(engine, probes, tmp_path):
+    package = probe_package(tmp_path / "crash_on_load.ssp", probes["crash_on_load"])
+    proc, output = _cli(tmp_path, package, engine)
+    assert proc.returncode == 1, (proc.returncode, proc.stderr[-2000:])
+    assert proc.stderr.strip().splitlines() == [
+        f"error: RuntimeError: the {NAMES[engine]} engine crashed while loading the package: "
+        "its process was killed by SIGSEGV (signal 11)"]
+    assert not output.parent.exists() or not list(output.parent.iterdir())
+
+
+FOREIGN = {"fmpy": ["Probe.y", "Probe.u_seen", "Probe.steps", "Probe.mode", "Probe.odd", "Probe.label_out"],
+           "ecos": ["Probe.y", "Probe.u_seen", "Probe.steps", "Probe.odd", "Probe.label_out"],  # no Enumeration
+           "libcosim": ["Probe.y", "Probe.u_seen", "Probe.steps"]}          # its time series: Real, Integer
+
+
+@pytest.fixture(scope="module")
+def crane_and_probe(flavour_dirs, probes):  # noqa: F811
+    return beside_the_crane(flavour_dirs["pythonfmu"] / "tyres.ssp", probes["probe"],
+                            probes["folder"] / "tyres_probe.ssp")
+
+
+def _foreign_run(package, engine):
+    return run_ssp(package, engine=engine, stop=0.03, variables=FOREIGN[engine], progress=False)
+
+
+@pytest.mark.parametrize("engine", ("fmpy",) + EXTERNAL)
+def test_a_foreign_shaped_fmu_beside_the_crane_runs_in_every_engine(engine, crane_and_probe):
+    result = _foreign_run(crane_and_probe, engine)
+    np.testing.assert_allclose(result["time"], [0.0, 0.01, 0.02, 0.03], atol=1e-12)
+    assert list(result["Probe.steps"]) == [0, 1, 2, 3]
+    np.testing.assert_allclose(result["Probe.y"], result["time"], atol=1e-12)
+    # the crane's luff angle reaches the probe through the connection, and back out
+    assert np.all(result["Probe.u"] == result["Crane.q[12]"]) and result["Crane.q[12]"][0] == pytest.approx(1.3)
+    if engine == "fmpy":
+        assert list(result["Probe.mode"]) == [1, 2, 1, 2]
+    if engine != "libcosim":
+        assert list(result["Probe.odd"]) == [False, True, False, True]
+        assert list(result["Probe.label_out"]) == ["probe"] * 4
+
+
+@pytest.mark.parametrize("engine,kind", [("ecos", "an Enumeration"), ("libcosim", "Enumeration")])
+def test_an_enumeration_an_engine_cannot_record_is_refused_before_the_run(engine, kind, probes, tmp_path):
+    from crane_cosim.ssp import SSPError
+
+    package = probe_package(tmp_path / "probe.ssp", probes["probe"])
+    with pytest.raises(SSPError, match=f"'Probe.mode' is {kind}"):
+        run_ssp(package, engine=engine, variables=["Probe.mode"], progress=False)
+
+
+@pytest.mark.parametrize("engine", EXTERNAL)
+def test_the_child_process_gives_the_rows_the_engine_gave_in_this_process(engine, crane_and_probe, monkeypatch):
+    isolated = _foreign_run(crane_and_probe, engine)
+    monkeypatch.setattr(engine_process, "SUPPORTED", False)      # the engine in this process, as before
+    in_process = _foreign_run(crane_and_probe, engine)
+    assert isolated.dtype == in_process.dtype
+    for name in isolated.dtype.names:
+        assert list(isolated[name]) == list(in_process[name]), name
+
+
+def test_the_probe_fmu_under_address_and_undefined_behaviour_sanitizers(tmp_path):
+    # every entry point with good and bad arguments, the deliberate crashes left out
+    host = tmp_path / "probe_host"
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-g", "-fsanitize=address,undefined",
+                    "-fno-sanitize-recover=all", "-o", str(host), str(ROOT / "tests" / "ssp_probe_host.c"),
+                    str(ROOT / "tests" / "ssp_probe_fmu.c")], check=True, capture_output=True, text=True)
+    proc = subprocess.run([str(host)], capture_output=True, text=True, timeout=60)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (0, "ok\n", "")
