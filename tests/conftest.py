@@ -27,6 +27,7 @@ def _import_host_packages():
 
 _import_host_packages()
 from crane_fmi.pythonfmu_compat import HostModules  # noqa: E402
+from project_build import project_build  # noqa: E402,F401  (the session's one build)
 
 #: this process's own project modules and sys.path (a pythonfmu 0.7.0 workaround:
 #: crane_fmi.pythonfmu_compat.HostModules says which behaviour it answers)

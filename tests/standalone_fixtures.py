@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from project_build import build_project
+
 ROOT = Path(__file__).resolve().parent.parent
 DRIVER = Path(__file__).resolve().parent / "standalone_driver.py"
 HELPERS = ("LuffHydraulics", "CraneController")
@@ -13,17 +15,8 @@ SLAVES = {"LuffHydraulics": "luff_hydraulics_slave.py", "CraneController": "cran
 
 
 def _build(base: Path) -> dict:
-    from crane_cosim.fmu_run import project_modules_kept
-    from crane_fmi.builder import FMU_SRC, build_fmu
-    from crane_standalone.builder import build_all
-    done = base / "standalone_flavours"
-    if not (done / "ok").is_file():
-        for name in HELPERS:
-            with project_modules_kept():
-                build_fmu(FMU_SRC / "crane_fmi" / "slaves" / SLAVES[name], done / "pythonfmu", quiet=True)
-        build_all(done / "standalone", HELPERS)
-        (done / "ok").write_text("")
-    return {"pythonfmu": {n: done / "pythonfmu" / f"{n}.fmu" for n in HELPERS},
+    done = build_project(base)      # the session's one build (tests/project_build.py)
+    return {"pythonfmu": {n: done / f"{n}.fmu" for n in HELPERS},
             "standalone": {n: done / "standalone" / f"{n}.fmu" for n in HELPERS}}
 
 

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from project_build import build_project
+
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
 DRIVER = TESTS / "standalone_truck_crane_driver.py"
@@ -25,16 +27,9 @@ INSTANCE = "equivalence"        # the driver's instance name in the cases suite
 # ---- the build ---------------------------------------------------------------------------
 
 def build_flavours(base: Path) -> dict:
-    """build_fmu.py into ``base``/truck_crane_flavours (once: a marker file says it is done):
+    """The session's one build under ``base`` (tests/project_build.py):
     {"pythonfmu": folder, "standalone": folder}, each with the three FMUs and SSP packages."""
-    done = Path(base) / "truck_crane_flavours"
-    if not (done / "ok").is_file():
-        # in a subprocess: building imports the slave modules (their bundle cleanup would
-        # drop this process's truck_crane modules)
-        proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(done)],
-                              capture_output=True, text=True, timeout=900)
-        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
-        (done / "ok").write_text("")
+    done = build_project(base)
     return {"pythonfmu": done, "standalone": done / "standalone"}
 
 

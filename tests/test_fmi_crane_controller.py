@@ -8,14 +8,12 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from crane_fmi.builder import FMU_SRC, build_fmu
 
-SCRIPT = FMU_SRC / "crane_fmi" / "slaves" / "crane_controller_slave.py"
 
 
 @pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    return str(build_fmu(SCRIPT, tmp_path_factory.mktemp("dist"), quiet=True))
+def fmu(project_build):
+    return str(project_build / "CraneController.fmu")      # the session's build (tests/project_build.py)
 
 
 def test_validates_with_no_problems(fmu):

@@ -5,17 +5,15 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from crane_fmi.builder import build_fmu, FMU_SRC
 from crane_fmi.tables.luff_hydraulics import TABLE
 
-SCRIPT = FMU_SRC / "crane_fmi" / "slaves" / "luff_hydraulics_slave.py"
 OUTPUTS = ["cylinder.force", "chamber.pressure_a", "chamber.pressure_b", "line.pressure_a", "valve.flow",
            "valve.spool", "pump.flow", "pump.power", "counterbalance.opening"]
 
 
 @pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    return str(build_fmu(SCRIPT, tmp_path_factory.mktemp("dist"), quiet=True))
+def fmu(project_build):
+    return str(project_build / "LuffHydraulics.fmu")      # the session's build (tests/project_build.py)
 
 
 def run(fmu, step, stop, **start):

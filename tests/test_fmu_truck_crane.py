@@ -9,7 +9,6 @@ magnitude over the run).
 Scenario: AD-16 defaults (3 t load hanging, elastic rope), winch speed command
 stepping from 0 to 0.25 m/s at t = 0.5 s, communication step 0.01 s.
 """
-import importlib.util
 import math
 import time
 import zipfile
@@ -40,14 +39,9 @@ FMI_OK, FMI_DISCARD, FMI_ERROR = 0, 2, 3
 
 # --------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="session")
-def fmu(tmp_path_factory):
-    """dist-style build into a temporary folder through build_fmu.py itself."""
-    spec = importlib.util.spec_from_file_location("build_fmu_script", ROOT / "build_fmu.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    dest = tmp_path_factory.mktemp("dist")
-    assert script.main(["--only", "TruckCrane", "--dest", str(dest)]) == 0
-    return dest / "TruckCrane.fmu"
+def fmu(project_build):
+    """The session's build through build_fmu.py itself (tests/project_build.py)."""
+    return project_build / "TruckCrane.fmu"
 
 
 @pytest.fixture(scope="session")

@@ -16,8 +16,7 @@ import pytest
 from fmpy import read_model_description
 
 from crane_cosim import build as cosim_build
-from crane_fmi import pythonfmu_compat, shim_build
-from crane_fmi.builder import build_fmu
+from crane_fmi import shim_build
 from tools import c_compiler, need_tool
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -26,14 +25,9 @@ OK, DISCARD, ERROR = 0, 2, 3
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    """{model name: FMU} of the three pythonfmu FMUs, built as `truck-crane build` does."""
-    dest = tmp_path_factory.mktemp("host_forms_dist")
-    out = {}
-    for name, (script, packages) in cosim_build.FMUS.items():
-        with pythonfmu_compat.project_modules_kept():
-            out[name] = build_fmu(script, dest, project_files=packages, quiet=True)
-    return out
+def fmus(project_build):
+    """{model name: FMU} of the three pythonfmu FMUs of the session's build."""
+    return {name: project_build / f"{name}.fmu" for name in FMUS}
 
 
 @pytest.fixture(scope="module")

@@ -132,13 +132,8 @@ def test_an_interrupted_sweep_writes_the_cases_it_finished(tmp_path, crane_fmu):
 
 
 @pytest.fixture(scope="module")
-def tyres_ssp(tmp_path_factory):
-    from crane_cosim import ssp_packages
-    fmus = tmp_path_factory.mktemp("fmus")
-    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(fmus)], check=True,
-                   capture_output=True)
-    built = {p.stem: p for p in ssp_packages.build_all(fmus, tmp_path_factory.mktemp("ssp"))}
-    return built["tyres"]
+def tyres_ssp(project_build):
+    return project_build / "tyres.ssp"      # the session's build (tests/project_build.py)
 
 
 def test_a_full_disk_in_ssp_run_is_one_line_and_no_half_row(tmp_path, tyres_ssp):

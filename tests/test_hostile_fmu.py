@@ -10,7 +10,6 @@ it did not hand out, String calls
 (fmi2Error at once, the instance steps on), calls after fmi2Fatal; and hosts without
 Python (a C program, the Ecos CLI, the win64 shim under wine).
 """
-import importlib.util
 import json
 import os
 import re
@@ -34,13 +33,8 @@ FMI_OK, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 2, 3, 4
 
 
 @pytest.fixture(scope="session")
-def hostile_fmus(tmp_path_factory):
-    spec = importlib.util.spec_from_file_location("build_fmu_script", ROOT / "build_fmu.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    dest = tmp_path_factory.mktemp("hostile")
-    assert script.main(["--dest", str(dest)]) == 0
-    return {name: dest / f"{name}.fmu" for name in FMUS}
+def hostile_fmus(project_build):
+    return {name: project_build / f"{name}.fmu" for name in FMUS}     # tests/project_build.py
 
 
 def drive(*args, cwd, driver=DRIVER):

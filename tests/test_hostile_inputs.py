@@ -65,12 +65,8 @@ CASES = {   # name -> (argv, expected words in the error line)
 
 
 @pytest.fixture(scope="module")
-def other_fmu(tmp_path_factory):
-    from crane_fmi.builder import FMU_SRC, build_fmu
-    from crane_cosim.fmu_run import project_modules_kept
-    with project_modules_kept():
-        return build_fmu(FMU_SRC / "crane_fmi" / "slaves" / "luff_hydraulics_slave.py",
-                         tmp_path_factory.mktemp("other"), quiet=True)
+def other_fmu(project_build):
+    return project_build / "LuffHydraulics.fmu"
 
 
 @pytest.mark.parametrize("case", list(CASES))

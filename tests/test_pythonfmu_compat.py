@@ -20,14 +20,9 @@ SLAVES = sorted((FMU_SRC / "crane_fmi" / "slaves").glob("*_slave.py"))
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    """{slave script: FMU} for the three FMUs, built as `truck-crane build` does."""
-    dest = tmp_path_factory.mktemp("compat_dist")
-    out = {}
-    for name, (script, packages) in cosim_build.FMUS.items():
-        with compat.project_modules_kept():
-            out[Path(script).resolve()] = build_fmu(script, dest, project_files=packages, quiet=True)
-    return out
+def built(project_build):
+    """{slave script: FMU} for the three FMUs of the session's build (tests/project_build.py)."""
+    return {Path(script).resolve(): project_build / f"{name}.fmu" for name, (script, _) in cosim_build.FMUS.items()}
 
 
 def _slave_module(fmu) -> str:

@@ -30,14 +30,11 @@ SUPPORTS = [f"Crane.S{i}.{what}" for what in ("force", "lifted") for i in range(
 
 
 @pytest.fixture(scope="session")
-def packages(tmp_path_factory):
-    # in a subprocess: building imports the slave modules, whose bundled-package
-    # cleanup would drop this process's truck_crane modules
-    fmus = tmp_path_factory.mktemp("fmus")
-    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(fmus)], check=True,
-                   capture_output=True)
-    dest = tmp_path_factory.mktemp("ssp")
-    return {path.stem: path for path in ssp_packages.build_all(fmus, dest)}
+def packages(project_build):
+    # the session's build (tests/project_build.py): build_fmu.py writes every package
+    built = {path.stem: path for path in project_build.glob("*.ssp")}
+    assert sorted(built) == sorted(ssp_packages.SYSTEMS), built
+    return built
 
 
 def _schemas():
