@@ -6,7 +6,7 @@ field of the C-built struct crane_model equals the one native.NativeStepper fill
 a CraneModel, read field by field through the same ctypes twin (native._CraneModel),
 and so do the arrays its pointers reach: p and W to the bit, M_chassis within 1e-15 of
 its largest entry (numpy sums J^T diag(m) J in BLAS's order, with FMA; C row by row).
-The library is built here from the sources (crane_build.c, crane_params.c,
+The library is compiled once per session (tests/native_objects.py) from the sources (crane_build.c, crane_params.c,
 crane_format.c and the native library's sources), and one driver runs under valgrind.
 """
 import ctypes
@@ -20,6 +20,7 @@ import sys
 import numpy as np
 import pytest
 
+from native_objects import native_library
 from tools import need_tool
 from truck_crane import native, native_build
 from truck_crane.model import CraneModel
@@ -35,8 +36,6 @@ M_CHASSIS_RTOL = 1e-15
 #: compensated (Neumaier) from 3.12 on, where these may differ in the last bit
 SUM_FIELDS = ("weight", "weight_self")
 STRICT = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-fPIC", "-ffp-contract=off", "-fno-fast-math"]
-#: the generated kernels declare every input as a local, used or not
-GENERATED_RELAXED = ["-Wno-unused-variable", "-Wno-unused-parameter"]
 
 
 def sources():
@@ -46,17 +45,10 @@ def sources():
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    gcc = need_tool("gcc", why="builds the C model under test")
-    d = tmp_path_factory.mktemp("crane_build")
-    objects = []
-    for src in sources():
-        obj = d / (src.stem + ".o")
-        extra = GENERATED_RELAXED if src.parent.name == "generated" else []
-        subprocess.run([gcc, *STRICT, *extra, "-I", str(SRC), "-c", str(src), "-o", str(obj)], check=True)
-        objects.append(str(obj))
-    lib_path = d / "libcrane_build_test.so"
-    subprocess.run([gcc, "-shared", "-Wl,--no-undefined", "-o", str(lib_path), *objects, "-lm"], check=True)
-    return d, lib_path
+    # the session's one compile of the crane's C (tests/native_objects.py), STRICT's flags
+    built = native_library(tmp_path_factory.getbasetemp())
+    assert set(sources()) <= set(native_build.STANDALONE_SOURCES)
+    return built.folder, built.lib
 
 
 @pytest.fixture(scope="module")

@@ -12,14 +12,15 @@ from crane_cosim.scenario_files import load_scenario
 from truck_crane.signals import INPUT_INDEX, INPUTS, OUTPUTS
 from truck_crane.simulator import CraneSimulator, SimulationError
 
-from native_sim_lib import CSim, build
+from native_objects import native_library
+from native_sim_lib import CSim
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
 
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    return build(tmp_path_factory.mktemp("crane_sim"))
+    return native_library(tmp_path_factory.getbasetemp()).lib     # tests/native_objects.py
 
 
 #: components of one physical vector share its scale (a planar lift's out-of-plane

@@ -42,6 +42,7 @@ import numpy as np
 import pytest
 
 from crane_cosim.scenario_files import load_scenario
+from native_objects import native_library
 from tools import need_tool
 from truck_crane import native_build, scenarios, statics
 from truck_crane import linearize, modal_damping, substep
@@ -57,9 +58,6 @@ OURS = ("crane_linalg.c", "crane_powell.c", "crane_statics.c", "crane_damping.c"
 # the C start's other sources (crane_params.c, crane_build.c and what they use)
 START = ("crane_params.c", "crane_build.c", "crane_format.c", "crane_checks.c")
 STRICT = ["-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-fPIC", "-ffp-contract=off", "-fno-fast-math"]
-# other people's sources with the package's numerics (no contraction, IEEE): the same
-# bits at any -O; -O1 for the large generated kernel (4 s instead of 10 s)
-OTHER = ["-std=c99", "-fPIC", "-ffp-contract=off", "-fno-fast-math", "-w"]
 NAMES = list(PARAMETERS)
 #: the sub-step of a run limited by a growing mode (Re lambda > 0): see test_rk4_step_limit
 UNSTABLE_RTOL = 1e-4
@@ -73,27 +71,13 @@ def _sources() -> tuple[list[Path], list[Path]]:
     return others, [NATIVE / f for f in OURS]
 
 
-def _compile(cc, out_dir: Path, others, ours) -> list[Path]:
-    objs = []
-    for src in others + ours:
-        obj = out_dir / (src.stem + ".o")
-        flags = STRICT if src in ours else (["-O1"] if src.name == "crane_eom.c" else ["-O2"]) + OTHER
-        subprocess.run([cc, *flags, "-I", str(NATIVE), "-c", str(src), "-o", str(obj)],
-                       check=True, capture_output=True, text=True)
-        objs.append(obj)
-    return objs
-
-
 @pytest.fixture(scope="module")
 def build(tmp_path_factory):
-    cc = need_tool("gcc", "cc", why="builds the C start under test")
-    out = tmp_path_factory.mktemp("native_start")
-    others, ours = _sources()
-    objs = _compile(cc, out, others, ours)
-    so = out / "libcrane_start.so"
-    subprocess.run([cc, "-shared", "-o", str(so), *map(str, objs), "-lm"], check=True,
-                   capture_output=True, text=True)
-    return cc, out, objs, so
+    # the session's one compile of the crane's C (tests/native_objects.py): our files
+    # with -O2 -Wall -Wextra -Werror, no contraction
+    built = native_library(tmp_path_factory.getbasetemp())
+    assert set(_sources()[0] + _sources()[1]) <= set(native_build.STANDALONE_SOURCES)
+    return built.cc, built.folder, list(built.objects), built.lib
 
 
 @pytest.fixture(scope="module")
