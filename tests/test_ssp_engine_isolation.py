@@ -1,4 +1,4 @@
-"""Ecos and libcosim run in a child process.
+"""Ecos and libcosim run in a child process; Ecos always applies the package's parameters.
 
 Issue 23 item 14: an engine that crashes (Ecos segfaults on the Reference-FMUs'
 Feedthrough.fmu) took the run with it: exit status 139, no message. Now the crash is one
@@ -7,6 +7,9 @@ it are in the CSV. The crash is Probe.fmu's (tests/ssp_probe_fmu.c), on purpose:
 fmi2DoStep from t = 0.03 s, or in fmi2Instantiate. A foreign-shaped FMU (Integer, Boolean,
 String, Enumeration variables) beside the crane runs in every engine, with the same
 results in the child process as in this one.
+
+Issue 23 item 12: Ecos applies no parameters when it is not told the set's name, silently;
+`--engine ecos` and crane_fmi.ecos_command name it (a parameter that changes an output).
 
 Crash runs go through the command line in a subprocess, so that a crash that is not
 contained fails the test instead of ending pytest.
@@ -21,7 +24,7 @@ import numpy as np
 import pytest
 
 from crane_cosim.ssp import engine_process, run_ssp
-from ssp_probe_fmu import beside_the_crane, build_probe, probe_package
+from ssp_probe_fmu import STEP, beside_the_crane, build_probe, probe_package
 from standalone_truck_crane_lib import flavour_dirs  # noqa: F401  (session fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -122,6 +125,71 @@ def test_the_child_process_gives_the_rows_the_engine_gave_in_this_process(engine
     assert isolated.dtype == in_process.dtype
     for name in isolated.dtype.names:
         assert list(isolated[name]) == list(in_process[name]), name
+
+
+# ---- item 12: Ecos and the parameter set's name
+
+@pytest.mark.parametrize("set_name,chosen", [("probe", None), ("probe", "probe"), ("first_run", None)])
+def test_engine_ecos_applies_the_package_parameters(set_name, chosen, probes, tmp_path):
+    # y = gain * t: with the package's gain 3, not the FMU's own 1; as written
+    # (init names the package's set) and from the copy Ecos gets for a chosen set
+    package = probe_package(tmp_path / "gain.ssp", probes["probe"], {"gain": 3.0}, set_name=set_name)
+    result = run_ssp(package, engine="ecos", parameter_set=chosen, progress=False, variables=["Probe.gain"])
+    np.testing.assert_allclose(result["Probe.y"], 3.0 * result["time"], rtol=1e-12, atol=1e-15)
+    assert result["Probe.y"][-1] == pytest.approx(0.3)
+
+
+def test_ecos_not_applying_the_parameters_fails_the_run(probes, tmp_path):
+    # what Ecos does when init names another set (or none): every FMU on its own start values
+    from crane_cosim.ssp.ecos_engine import EcosEngine
+    from crane_cosim.ssp.ssd_reader import open_package
+    from crane_cosim.ssp.validation import plan_system
+
+    package = probe_package(tmp_path / "gain.ssp", probes["probe"], {"gain": 3.0})
+    engine = EcosEngine(plan_system(open_package(package)), ["Probe.y"], STEP)
+    try:
+        engine.as_written_set = "not_this_package's"
+        with pytest.raises(RuntimeError, match=r"^Ecos did not apply the parameter Probe\.gain \(set \"not_this_"
+                                               r"package's\"\): the FMU holds 1\.0, the package says 3\.0$"):
+            engine.initialize(0.0, 0.1)
+    finally:
+        engine.close()
+
+
+def test_the_ecos_command_names_the_package_parameter_set(probes, tmp_path):
+    from crane_fmi.ecos_command import ecos_command
+
+    package = probe_package(tmp_path / "gain.ssp", probes["probe"], {"gain": 3.0})
+    argv, env = ecos_command(package, 0.1, STEP)
+    assert argv[-2:] == ["--parameterSet", "probe"]
+    assert ecos_command(package, 0.1, STEP, ["--parameterSet", "other"])[0][-2:] == ["--parameterSet", "other"]
+    # the ecos program itself (10 steps: ecospy 0.7.2's program dies on fewer)
+    proc = subprocess.run(argv, cwd=tmp_path, env={**os.environ, **env}, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = [[cell.strip() for cell in row] for row in csv.reader((tmp_path / "gain.csv").open())]
+    header = rows[0]
+    y = np.array([float(row[header.index("Probe::y[REAL]")]) for row in rows[1:]])
+    t = np.array([float(row[header.index("time")]) for row in rows[1:]])
+    assert len(t) >= 10 and y[-1] > 0
+    np.testing.assert_allclose(y, 3.0 * t, rtol=1e-5, atol=1e-6)   # Ecos writes 6 decimals
+
+
+def test_the_ecos_command_refuses_a_package_whose_bindings_name_several_sets(probes, tmp_path):
+    import zipfile
+
+    from crane_fmi.ecos_command import main
+    from ssp_probe_fmu import SSD, parameter_set, probe_component, probe_ssd, write_archive
+    from lxml import etree
+
+    root = etree.fromstring(probe_ssd(binding="a.ssv"))
+    probe_component(root.find(f".//{{{SSD}}}Elements"), binding="b.ssv", name="Second")
+    package = write_archive(tmp_path / "two.ssp", {"SystemStructure.ssd": etree.tostring(root),
+                                                   "a.ssv": parameter_set("a", {"gain": 2.0}),
+                                                   "b.ssv": parameter_set("b", {"gain": 5.0})},
+                            {"resources/Probe.fmu": probes["probe"]})
+    assert "a.ssv" in zipfile.ZipFile(package).namelist()
+    assert main([str(package)]) == 2
+    assert main([str(package), "--", "--parameterSet", "a"]) == 0
 
 
 def test_the_probe_fmu_under_address_and_undefined_behaviour_sanitizers(tmp_path):

@@ -15,6 +15,14 @@ build time) also needs ``libpython`` preloaded: :func:`ecos_command` adds
 The executable in the wheel lacks the execute bit; :func:`ecos_executable`
 uses it in place when it is executable and otherwise a copy in a temporary
 directory.
+
+Ecos applies a package's parameters only by the name of their set (``--parameterSet
+NAME``; ``EcosSimulation.init(t0, NAME)``) and without one applies none, without a
+word: the FMUs then run on their own start values. So for an .ssp (or a package
+folder) the command names the set when the caller did not (:func:`package_parameter_set`:
+the one set the package's bindings name); a package whose bindings name several sets
+is refused, since Ecos applies one of them only (``truck-crane ssp run --engine ecos``
+applies all).
 """
 from __future__ import annotations
 
@@ -51,6 +59,48 @@ def needs_preload(path) -> bool:
         return True
 
 
+_SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+_SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+
+
+def package_parameter_set(path) -> Optional[str]:
+    """The name of the one parameter set the bindings of ``path``'s SystemStructure.ssd
+    name (an .ssp archive or a package folder), or None when it binds none.
+
+    Raises
+    ------
+    ValueError
+        When the bindings name several sets (or a set has no name): Ecos would apply
+        only the one named on its command line.
+    """
+    import xml.etree.ElementTree as ElementTree
+
+    path = Path(path)
+    if path.is_dir():
+        def read(name):
+            return (path / name).read_bytes()
+    else:
+        archive = zipfile.ZipFile(path)
+
+        def read(name):
+            return archive.read(name)
+    root = ElementTree.fromstring(read("SystemStructure.ssd"))
+    names = []
+    for binding in root.iter(f"{_SSD}ParameterBinding"):
+        if binding.get("source"):
+            parameter_set = ElementTree.fromstring(read(binding.get("source")))
+        else:
+            parameter_set = binding.find(f"{_SSD}ParameterValues/{_SSV}ParameterSet")
+        name = parameter_set.get("name") if parameter_set is not None else None
+        if name not in names:
+            names.append(name)
+    if len(names) > 1 or None in names or "" in names:
+        raise ValueError(f"{path.name}: its bindings name the parameter sets {names}; Ecos applies one set by "
+                         "name (--parameterSet NAME) and none without it: name the set to apply after --, "
+                         "or run the package with `truck-crane ssp run --engine ecos`, which applies all")
+    return names[0] if names else None
+
+
 def ecos_executable() -> Path:
     """Path of an executable ``ecos`` binary from ``ecospy``."""
     import ecospy
@@ -74,13 +124,21 @@ def ecos_command(path, stop_time: float = 1.0, step_size: float = 0.01,
     Returns
     -------
     argv : list of str
+        For a package (.ssp or folder) ``--parameterSet NAME`` is added unless
+        ``extra`` names one (:func:`package_parameter_set`; ValueError if it cannot).
     env : dict of str to str
         Only the variables to add: ``PYTHONPATH`` (this environment's site-packages,
         then any existing ``PYTHONPATH``) and, on Linux for FMUs without the shim
         (:func:`needs_preload`), ``LD_PRELOAD`` (libpython).
     """
+    extra = list(extra or [])
+    is_package = Path(path).is_dir() or str(path).lower().endswith(".ssp")
+    if is_package and not any(a == "--parameterSet" or a.startswith("--parameterSet=") for a in extra):
+        name = package_parameter_set(path)      # without it Ecos applies no parameter at all
+        if name is not None:
+            extra += ["--parameterSet", name]
     argv = [str(ecos_executable()), "simulate", "--path", str(Path(path).resolve()),
-            "--stopTime", repr(float(stop_time)), "--stepSize", repr(float(step_size)), *(extra or [])]
+            "--stopTime", repr(float(stop_time)), "--stepSize", repr(float(step_size)), *extra]
     paths = [p for p in site.getsitepackages() if os.path.isdir(p)]
     if os.environ.get("PYTHONPATH"):
         paths.append(os.environ["PYTHONPATH"])
@@ -99,7 +157,11 @@ def main(argv=None) -> int:
     parser.add_argument("--exec", action="store_true", help="run the command instead of printing it")
     args, extra = parser.parse_known_args(argv)  # unknown options go to ecos (e.g. --noCsv)
     extra = [a for a in extra if a != "--"]
-    command, env = ecos_command(args.path, args.stop_time, args.step_size, extra)
+    try:
+        command, env = ecos_command(args.path, args.stop_time, args.step_size, extra)
+    except (ValueError, OSError, KeyError) as error:     # KeyError: a file the archive lacks
+        print(f"error: {' '.join(str(error).split())}", file=sys.stderr)
+        return 2
     if args.exec:
         return subprocess.call(command, env={**os.environ, **env})
     print(" ".join(f"{k}={shlex.quote(v)}" for k, v in env.items()), shlex.join(command))

@@ -28,6 +28,12 @@ The run is driven with ``step(1)`` per macro step rather than
 take one step too many); Ecos's own clock accumulates ``t += h``, but the
 result rows carry the exact grid times of the runner.
 
+Parameters: Ecos applies a parameter set only when ``init`` names it, and
+applies nothing, without a word, when it names none (or another); so the
+engine always names one (the package's own set, or :data:`ECOS_PARAMETER_SET`)
+and after ``init`` reads every bound parameter back, failing the run if one does
+not hold the package's value.
+
 Failures: Ecos 0.7 ignores the status of ``fmi2DoStep`` (a refusing FMU just
 keeps its values) and passes no FMU log messages on.  Ecos runs in the
 process that builds this engine (the runner's child process,
@@ -151,7 +157,8 @@ def ecos_reads_as_written(plan):
             names.add(binding.parameter_set.name)
     if len(names) != 1 or any(c.transformation is not None for c in structure.connections):
         return None
-    return names.pop()
+    name = names.pop()
+    return name or None         # a set without a name: Ecos could not be told to apply it
 
 
 def _as_written_directory(structure, directory):
@@ -276,6 +283,28 @@ class EcosEngine:
             from ecospy import EcosLib
             said = self._errors.messages[0] if self._errors.messages else EcosLib.get_last_error() or "no message"
             raise RuntimeError(f"Ecos could not initialize the system: {said}")
+        self._check_parameters(parameter_set)
+
+    def _check_parameters(self, parameter_set):
+        """Every bound parameter holds the package's value after ``init``.
+
+        Ecos applies a set only by its name and, given none or another, applies
+        nothing without a word; reading the parameters back makes that an error.
+        """
+        getters = {"Real": self.simulation.get_real, "Integer": self.simulation.get_integer,
+                   "Boolean": self.simulation.get_bool, "String": self.simulation.get_string}
+        for name, component in self.plan.components.items():
+            final = {parameter.variable: parameter.value for parameter in component.parameters}  # last wins
+            for variable_name, value in final.items():
+                variable = component.variables[variable_name]
+                # inputs' start values may be overwritten; Ecos 0.7 shows no Enumeration
+                if variable.causality != "parameter" or variable.type not in getters:
+                    continue
+                held = getters[variable.type](ecos_identifier(f"{name}.{variable_name}"))
+                if held != value:
+                    raise RuntimeError(f"Ecos did not apply the parameter {name}.{variable_name} "
+                                       f"(set {parameter_set!r}): the FMU holds {held!r}, the package says "
+                                       f"{value!r}")
 
     def step(self, time, step_size):
         """One Ecos step (``step(1)``); ``time`` and ``step_size`` are Ecos's own.
