@@ -78,6 +78,29 @@ def test_an_engine_crashing_while_it_loads_is_one_error_line_and_no_file(engine,
     assert not output.parent.exists() or not list(output.parent.iterdir())
 
 
+@pytest.mark.parametrize("engine", EXTERNAL)
+def test_ctrl_c_stops_the_run_between_steps_and_ends_the_child(engine, probes, tmp_path):
+    import signal
+    import time
+
+    package = probe_package(tmp_path / "long.ssp", probes["probe"], stop=1000.0)     # 100,000 steps
+    output = tmp_path / "long.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "crane_cosim.ssp", "run", str(package), "--engine", engine,
+                             "--no-progress", "-o", str(output)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env={**os.environ, "PYTHONPATH": str(ROOT / "fmu_src")})
+    deadline = time.monotonic() + 60
+    while (not output.exists() or len(output.read_text().splitlines()) < 50) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr[-2000:]
+    rows = output.read_text().splitlines()[1:]
+    assert f"; {len(rows)} complete rows in" in stderr and 50 <= len(rows) < 100_001
+    assert [float(r.split(",")[0]) for r in rows] == pytest.approx([k * 0.01 for k in range(len(rows))])
+    assert len(children) == 1 and not Path(f"/proc/{children[0]}").exists()    # the engine's child is gone
+
+
 FOREIGN = {"fmpy": ["Probe.y", "Probe.u_seen", "Probe.steps", "Probe.mode", "Probe.odd", "Probe.label_out"],
            "ecos": ["Probe.y", "Probe.u_seen", "Probe.steps", "Probe.odd", "Probe.label_out"],  # no Enumeration
            "libcosim": ["Probe.y", "Probe.u_seen", "Probe.steps"]}          # its time series: Real, Integer

@@ -19,9 +19,10 @@ engine delivered is written whatever becomes of the child.
 * A child that dies (a signal, or an exit without an answer) raises
   :class:`EngineCrashed`: one line naming the engine, the signal and what it was
   doing.
-* The child ignores SIGINT: Ctrl-C is this process's (between steps, as for
-  every run); closing ends the child, and a child that does not end within
-  :data:`CLOSE_TIMEOUT` seconds is killed.
+* The child runs in its own session and ignores SIGINT: Ctrl-C is this
+  process's (between steps, as for every run); closing ends the child, a child
+  that does not end within :data:`CLOSE_TIMEOUT` seconds is killed, and one
+  whose parent is gone ends at its next request.
 
 POSIX only (the socket is handed over as an inherited file descriptor); on
 Windows the engines run in this process as before.
@@ -94,8 +95,11 @@ class EngineProcess:
         self.closing_error = None
         ours, theirs = socket.socketpair()
         try:
+            # its own session: a terminal's Ctrl-C reaches this process only, even while
+            # the child starts (before it ignores SIGINT)
             self._process = subprocess.Popen([sys.executable, "-c", _BOOTSTRAP, str(theirs.fileno())],
-                                             pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
+                                             pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
+                                             start_new_session=True)
         finally:
             theirs.close()
         self._channel = Connection(ours.detach())
@@ -201,7 +205,7 @@ def serve(channel):
         while True:
             try:
                 request = channel.recv()
-            except EOFError:                    # the parent is gone
+            except (EOFError, OSError):         # the parent is gone
                 break
             kind, arguments = request[0], request[1:]
             try:
@@ -217,13 +221,14 @@ def serve(channel):
                     getattr(engine, kind)(*arguments)
                     row = engine.read_recorded()
                     value = [row[name] for name in recorded]
+                answer = ("ok", value)
             except Exception as error:
-                channel.send(("error", _portable(error)))
-                if kind == "open":
-                    break
-                continue
-            channel.send(("ok", value))
-            if kind == "close":
+                answer = ("error", _portable(error))
+            try:
+                channel.send(answer)
+            except OSError:                     # the parent is gone
+                break
+            if kind == "close" or (kind == "open" and answer[0] == "error"):
                 break
     except BaseException:
         traceback.print_exc()
