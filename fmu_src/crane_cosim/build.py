@@ -198,7 +198,8 @@ def build(dest=None, only=None, verbose=False, log=print, notes=None) -> list[Pa
     """Build the selected FMUs and SSP packages into ``dest``; returns their paths.
 
     One line per file built (``log``); ``verbose`` adds each FMU's contents. The win64
-    warnings go to ``notes`` (a :class:`Win64Notes`; default: one of ``verbose``).
+    warnings go to ``notes`` (a :class:`Win64Notes`; default: one of ``verbose``), and
+    where there were any, one line on stderr says what the FMUs carry for win64.
     """
     notes = notes or Win64Notes(verbose)
     fmus, systems = select(only)
@@ -224,6 +225,10 @@ def build(dest=None, only=None, verbose=False, log=print, notes=None) -> list[Pa
         log(f"built {path} ({path.stat().st_size / 1e3:.0f} kB)")
         built.append(path)
     built += build_standalone(dest / STANDALONE, fmus, systems, verbose, log, notes)
+    if notes.lines:            # every caller (build, demo, run --engine fmu) gets the one line
+        from truck_crane.native_build import mingw_compiler
+        line = win64_summary(built, mingw_compiler() is not None)
+        print(line or f"win64: {len(notes.lines)} warnings (see -v)", file=sys.stderr)
     return built
 
 
@@ -278,17 +283,12 @@ def main(argv=None) -> int:
 
 
 def run(args) -> int:
-    from truck_crane.native_build import mingw_compiler
-    notes = Win64Notes(args.verbose)
     try:
-        built = build(args.dest, args.only, args.verbose, notes=notes)
+        build(args.dest, args.only, args.verbose)
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except UnsupportedPythonfmu as exc:      # an environment to fix, not a usage error
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    if notes.lines:
-        line = win64_summary(built, mingw_compiler() is not None)
-        print(line or f"win64: {len(notes.lines)} warnings (see -v)", file=sys.stderr)
     return 0
