@@ -116,3 +116,20 @@ def test_a_path_that_stays_inside_is_still_read(probe_fmu, tmp_path):
     structure = open_package(package)
     assert structure.components["Probe"].fmu_path.resolve() == (package / "resources" / "Probe.fmu").resolve()
     assert main_ssp(["check", str(package)]) == 0
+
+
+@pytest.mark.parametrize("form", ["absolute path", "climbs out", "percent-encoded climb", "file URI"])
+def test_the_ecos_command_refuses_a_package_naming_a_file_outside_it(form, probe_fmu, tmp_path, capsys):
+    # crane_fmi.ecos_command hands the package to the ecos program without the runner's reader
+    from crane_fmi.ecos_command import main
+
+    source = SOURCES[form](_outside(tmp_path, probe_fmu))
+    package = _package(tmp_path / "package", probe_fmu, probe_ssd(source=source))
+    archive = write_archive(tmp_path / "probe.ssp", {"SystemStructure.ssd": probe_ssd(source=source)},
+                            {"resources/Probe.fmu": probe_fmu})
+    for path in (package, archive):
+        assert main([str(path)]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith(f"error: {path.name}: source {source!r} is not inside the package (")
+    inside = _package(tmp_path / "inside", probe_fmu, probe_ssd())
+    assert main([str(inside)]) == 0 and "--path" in capsys.readouterr().out

@@ -63,6 +63,53 @@ _SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 _SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
 
 
+def _outside(source: str, folder: Optional[Path]) -> Optional[str]:
+    """Why ``source`` (an SSP source URI) is not a path inside the package, or None."""
+    from pathlib import PurePosixPath
+    from urllib.parse import unquote, urlsplit
+
+    split = urlsplit(source)
+    if split.scheme or split.netloc:
+        return "a URI"
+    for form in (source, unquote(source)):
+        path = PurePosixPath(form.replace("\\", "/"))
+        if path.is_absolute():
+            return "an absolute path"
+        depth = 0
+        for part in path.parts:
+            depth += -1 if part == ".." else 0 if part == "." else 1
+            if depth < 0:
+                return "it climbs out with '..'"
+    if folder is not None:
+        root = folder.resolve()
+        target = (root / source).resolve()
+        if target != root and root not in target.parents:
+            return "a symbolic link out of it"
+    return None
+
+
+def check_sources(path) -> None:
+    """Refuse a package (an .ssp or a folder) whose SystemStructure.ssd names a file
+    outside it (an FMU, a parameter set, a mapping): Ecos would load it from there.
+
+    Raises
+    ------
+    ValueError
+        One line naming the source.
+    """
+    import xml.etree.ElementTree as ElementTree
+
+    path = Path(path)
+    data = (path / "SystemStructure.ssd").read_bytes() if path.is_dir() else \
+        zipfile.ZipFile(path).read("SystemStructure.ssd")
+    for node in ElementTree.fromstring(data).iter():
+        source = node.get("source") if node.tag.startswith(_SSD) else None
+        why = _outside(source, path if path.is_dir() else None) if source else None
+        if why:
+            raise ValueError(f"{path.name}: source {source!r} is not inside the package ({why}); "
+                             "refused: Ecos would load it from outside")
+
+
 def package_parameter_set(path) -> Optional[str]:
     """The name of the one parameter set the bindings of ``path``'s SystemStructure.ssd
     name (an .ssp archive or a package folder), or None when it binds none.
@@ -125,7 +172,8 @@ def ecos_command(path, stop_time: float = 1.0, step_size: float = 0.01,
     -------
     argv : list of str
         For a package (.ssp or folder) ``--parameterSet NAME`` is added unless
-        ``extra`` names one (:func:`package_parameter_set`; ValueError if it cannot).
+        ``extra`` names one (:func:`package_parameter_set`; ValueError if it cannot);
+        a package naming a file outside itself is refused (:func:`check_sources`).
     env : dict of str to str
         Only the variables to add: ``PYTHONPATH`` (this environment's site-packages,
         then any existing ``PYTHONPATH``) and, on Linux for FMUs without the shim
@@ -133,6 +181,8 @@ def ecos_command(path, stop_time: float = 1.0, step_size: float = 0.01,
     """
     extra = list(extra or [])
     is_package = Path(path).is_dir() or str(path).lower().endswith(".ssp")
+    if is_package:
+        check_sources(path)
     if is_package and not any(a == "--parameterSet" or a.startswith("--parameterSet=") for a in extra):
         name = package_parameter_set(path)      # without it Ecos applies no parameter at all
         if name is not None:
