@@ -119,6 +119,19 @@ def test_ssp_bare_shipped_name_is_the_built_package(tmp_path, monkeypatch):
         shipped.resolve_package("no_such_system")
 
 
+def test_ssp_a_folder_named_like_a_shipped_package(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("TRUCK_CRANE_DIST", str(tmp_path / "dist"))
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "dist").mkdir()
+    (tmp_path / "dist" / "tyres.ssp").write_bytes(b"")
+    (tmp_path / "tyres").mkdir()                    # no package: e.g. an output folder
+    assert shipped.resolve_package("tyres") == str(tmp_path / "dist" / "tyres.ssp")
+    assert "the shipped package" in capsys.readouterr().err
+    (tmp_path / "tyres" / "SystemStructure.ssd").write_text("")   # a package folder: explicit, itself
+    assert shipped.resolve_package("tyres") == "tyres"
+    assert "the package folder ./tyres, not the shipped" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("package", ["luff_hydraulics", "dist-of-nowhere/luff_hydraulics.ssp"])
 def test_ssp_missing_package_names_truck_crane_build(package, tmp_path):
     done = cli_run("ssp", "run", package, cwd=tmp_path, env={"TRUCK_CRANE_DIST": str(tmp_path / "dist")})
