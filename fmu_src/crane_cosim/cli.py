@@ -69,9 +69,10 @@ def version() -> str:
         return "unknown (not installed)"
 
 
-#: the scenario format, as ``run --help`` shows it: the module's own description
-SCENARIO_FORMAT = scenario_files.__doc__.split("Format (all values SI)::", 1)[1].split(
-    "A repeated time", 1)[0].rstrip()
+#: the scenario format, as ``run --help`` shows it: the module's own description (its
+#: example, or the whole text if the docstring's layout changes)
+SCENARIO_FORMAT = ((scenario_files.__doc__ or "").partition("Format (all values SI)::")[2]
+                   or (scenario_files.__doc__ or "")).partition("A repeated time")[0].rstrip()
 
 
 def build_parser() -> argparse.ArgumentParser:
