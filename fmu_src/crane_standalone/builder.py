@@ -5,7 +5,7 @@ the model's C files, the headers of its include folders and the generated
 ``<identifier>_config.h``, all in one flat folder as fmpy's CMake build and other
 source-FMU tools expect), compiles
 
-* ``binaries/linux64/<identifier>.so`` with the host's gcc (``-O2 -Wall -Wextra
+* ``binaries/linux64/<identifier>.so`` with the host's gcc (``-O3 -Wall -Wextra
   -Werror``, only libc and libm: checked with ``readelf -d``),
 * ``binaries/win64/<identifier>.dll`` with mingw-w64 (``-static-libgcc``, importing
   only KERNEL32 and msvcrt: checked with ``objdump -p``),
@@ -23,6 +23,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 import uuid
 import zipfile
 from pathlib import Path
@@ -35,8 +36,9 @@ from .specs import LAYER_DIR, STANDALONE_FMUS, StandaloneSpec
 #: Compiler flags of both platforms (the FMU's own code must compile without warnings;
 #: -O3 as the native library: the generated kernels run ~1.3x faster than at -O2).
 CFLAGS = ("-O3", "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off")
-PLATFORM_FLAGS = {"linux64": ("-fPIC", "-shared", "-fvisibility=hidden", "-Wl,--no-undefined"),
-                  "win64": ("-shared", "-static-libgcc")}
+#: per platform: flags of each file's compilation, and of the link
+COMPILE_FLAGS = {"linux64": ("-fPIC", "-fvisibility=hidden"), "win64": ()}
+LINK_FLAGS = {"linux64": ("-shared", "-Wl,--no-undefined"), "win64": ("-shared", "-static-libgcc", "-Wl,--no-insert-timestamp")}
 PLATFORM_LIBS = {"linux64": ("-lm",), "win64": ()}
 SUFFIX = {"linux64": ".so", "win64": ".dll"}
 #: What the binaries may depend on (lower case).
@@ -95,22 +97,55 @@ def guid_for(spec: StandaloneSpec, table, files: Dict[str, bytes]) -> str:
     return str(uuid.uuid5(uuid.NAMESPACE_URL, f"urn:truck-crane-fmu:standalone:{h.hexdigest()}"))
 
 
-def _run(argv: List[str], what: str) -> str:
-    proc = subprocess.run(argv, capture_output=True, text=True)
+def _run(argv: List[str], what: str, cwd=None) -> str:
+    proc = subprocess.run(argv, capture_output=True, text=True, cwd=cwd)
     if proc.returncode != 0:
         raise StandaloneBuildError(f"{what} failed ({' '.join(argv[:1])}):\n{proc.stdout}{proc.stderr}")
     return proc.stdout
 
 
+def _launcher() -> List[str]:
+    """ccache in front of the compiler where it is installed (each file is compiled in
+    the staging folder under its own relative name, so that a rebuild of unchanged
+    sources is a cache hit); TRUCK_CRANE_NO_CCACHE=1 turns it off."""
+    if os.environ.get("TRUCK_CRANE_NO_CCACHE") == "1":
+        return []
+    ccache = shutil.which("ccache")
+    return [ccache] if ccache else []
+
+
+def compile_binaries(jobs: Iterable[tuple], sources_dir: Path, c_files: Iterable[str],
+                     extra_flags: Iterable[str] = ()) -> List[Path]:
+    """Compile the FMU's C files in ``sources_dir`` for every (platform, compiler, out)
+    of ``jobs``: each file on its own, as many at once as there are cores (the large
+    generated kernel of one platform beside the other's), then one link per platform."""
+    jobs, c_files, extra = list(jobs), list(c_files), list(extra_flags)
+    launcher = _launcher()
+    compiles, links = [], []
+    for platform, compiler, out in jobs:
+        objects = out.parent / "objects"
+        objects.mkdir(parents=True, exist_ok=True)
+        names = [objects / (Path(f).stem + ".o") for f in c_files]
+        for f, obj in zip(c_files, names):
+            compiles.append(([*launcher, compiler, *CFLAGS, *COMPILE_FLAGS[platform], *extra, "-I", ".",
+                              "-I", str(fmi_headers()), "-c", f, "-o", str(obj)], f"compiling {f} for {platform}"))
+        # linked where it is written, under its bare name (mingw's automatic image base
+        # is a hash of the name given)
+        links.append(([compiler, *LINK_FLAGS[platform], *extra, "-o", out.name, *map(str, names),
+                       *PLATFORM_LIBS[platform]], f"linking {out.name} for {platform}", out.parent))
+    with ThreadPoolExecutor(max_workers=max(1, os.cpu_count() or 1)) as pool:
+        for done in [pool.submit(_run, argv, what, sources_dir) for argv, what in compiles]:
+            done.result()
+    for argv, what, where in links:
+        _run(argv, what, where)
+    return [out for _, _, out in jobs]
+
+
 def compile_binary(platform: str, compiler: str, sources_dir: Path, c_files: Iterable[str], out: Path,
                    extra_flags: Iterable[str] = ()) -> Path:
-    """Compile the FMU's C files in ``sources_dir`` into ``out``."""
+    """Compile the FMU's C files in ``sources_dir`` into ``out`` (one platform)."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    argv = [compiler, *CFLAGS, *PLATFORM_FLAGS[platform], *extra_flags, "-I", str(sources_dir),
-            "-I", str(fmi_headers()), "-o", str(out), *[str(sources_dir / f) for f in c_files],
-            *PLATFORM_LIBS[platform]]
-    _run(argv, f"compiling {out.name} for {platform}")
-    return out
+    return compile_binaries([(platform, compiler, out)], sources_dir, c_files, extra_flags)[0]
 
 
 def dependencies(platform: str, binary: Path) -> List[str]:
@@ -167,12 +202,14 @@ def build_standalone(spec: StandaloneSpec, dest, *, warn: Callable[[str], None] 
         staging.mkdir()
         for name, data in files.items():
             (staging / name).write_bytes(data)
+        jobs = []
         for platform, compiler in compilers().items():
             if compiler is None:
                 warn(f"{spec.name}: no compiler for {platform}; the standalone FMU has no {platform} binary")
                 continue
-            out = Path(tmp) / platform / f"{spec.model_identifier}{SUFFIX[platform]}"
-            compile_binary(platform, compiler, staging, c_files, out)
+            jobs.append((platform, compiler, Path(tmp) / platform / f"{spec.model_identifier}{SUFFIX[platform]}"))
+        compile_binaries(jobs, staging, c_files)
+        for platform, _, out in jobs:
             _check_dependencies(platform, out)
             entries[f"binaries/{platform}/{out.name}"] = out.read_bytes()
     path = dest / f"{spec.name}.fmu"
