@@ -35,7 +35,8 @@ COMMANDS = [line for block in _blocks(_section(README, "## Commands"), "bash")
 
 def test_every_verb_has_an_example():
     verbs = {shlex.split(c)[1] for c in COMMANDS}
-    assert verbs == {"demo", "run", "plot", "sweep", "chart", "animate", "build", "ssp"}
+    from crane_cosim import cli
+    assert verbs == set(cli.VERBS) | {"ssp"}       # ssp's own parser (crane_cosim.ssp)
 
 
 def test_readme_examples_run_as_written(tmp_path):
