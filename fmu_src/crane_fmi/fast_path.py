@@ -86,10 +86,11 @@ def shim_attach_function(resources: str | None, model_identifier: str):
 class SlaveStatus(ctypes.Structure):
     """ctypes twin of the shim's ``SlaveStatus`` (fmi2_shim.c): the slave's time and
     failed state, which the shim answers fmi2LastSuccessfulTime and fmi2Terminated from
+    (and, written by the shim, whether pythonfmu passes the slave's messages on at all)
     (pythonfmu's wrapper answers them from its own bookkeeping: the host's requested
     time after a refused step, NaN before the first step, stale after fmi2Reset and
     fmi2SetFMUstate)."""
-    _fields_ = [("time", _d), ("failed", _i)]
+    _fields_ = [("time", _d), ("failed", _i), ("logging", _i)]   # logging: the shim's
 
 
 def shim_slave_status(resources: str | None, model_identifier: str):

@@ -141,6 +141,10 @@ class SlaveBootstrap:
     def __init__(self, here: str):
         self.guard = BundleGuard(here)
         self.guard.drop_foreign_modules()
+        # pythonfmu: the constructor inserts resources/ at sys.path[0] at every
+        # instantiation and never removes it (5,000 entries after 5,000 instances)
+        if self.guard.in_fmu and sys.path:
+            sys.path[1:] = [p for p in sys.path[1:] if p != sys.path[0]]
         # one metaclass object per process: pythonfmu's leaked __mro__ lists (see
         # ReusedSlaveClass) also take every class bound in the slave module's namespace,
         # the metaclass among them, and this file is loaded afresh at each instantiation
@@ -408,16 +412,54 @@ class ReusedSlaveClass(abc.ABCMeta):
         module = sys.modules.get(namespace.get("__module__", ""))
         existing = getattr(module, name, None) if module is not None else None
         if isinstance(existing, abc.ABCMeta) and existing.__qualname__ == namespace.get("__qualname__"):
-            cell = namespace.get("__classcell__")      # the body's super(): Python checks the cell
-            if cell is not None:
-                cell.cell_contents = existing
             # a reference never released, as the leaked classes' was: a list of them
             # would be freed at interpreter exit, and pythonfmu's exit-time teardown
             # runs after that
             ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
-            return existing
+            frame = sys._getframe(1)
+            bound = existing
+            if frame.f_locals is not frame.f_globals:   # findClass's re-run, in its own namespace
+                bound = _find_class_namespace(frame.f_locals, existing)
+            cell = namespace.get("__classcell__")      # the body's super(): Python checks the cell
+            if cell is not None:
+                cell.cell_contents = bound
+            return bound
         return super().__new__(mcls, name, bases, namespace, **kwargs)
 
+
+# pythonfmu: findClass() leaks, for every class in the re-run's namespace, a list of its
+# __mro__ and the repr of each entry with its UTF-8 bytes (3.9 kB per instantiation of
+# TruckCrane, whose script imports six more classes; 1.0 kB with the slave class alone).
+# It takes only the name of the class whose __mro__ has Fmi2Slave deepest and gets the
+# class from the module by that name. So the re-run's namespace (a module body's locals
+# are that dict itself) is left with one class, a stand-in of that name made once, whose
+# __mro__ is (stand-in, Fmi2Slave) and whose repr is one string: its leak is then a
+# 2-entry list, Fmi2Slave's repr and two bytes objects (about 0.35 kB).
+class _FindClassStandIn(abc.ABCMeta):
+    """Metaclass of the stand-ins: a two-entry MRO and a repr made once."""
+
+    def mro(cls):
+        return (cls, *cls.__bases__)
+
+    def __repr__(cls):
+        return cls.__dict__["_repr"]
+
+
+_STAND_INS = {}
+
+
+def _find_class_namespace(names: dict, slave_class):
+    """Drop the classes from findClass's namespace ``names``; the stand-in of
+    ``slave_class`` for the class statement to bind there."""
+    for key in [k for k, v in names.items() if isinstance(v, type)]:
+        del names[key]
+    stand_in = _STAND_INS.get(slave_class)
+    if stand_in is None:
+        base = next(b for b in slave_class.__mro__ if b.__name__ == "Fmi2Slave")
+        stand_in = _STAND_INS[slave_class] = _FindClassStandIn(slave_class.__name__, (base,), {
+            "__module__": slave_class.__module__, "__qualname__": slave_class.__qualname__,
+            "_repr": f"<class '{slave_class.__module__}.{slave_class.__qualname__}'>"})
+    return stand_in
 
 
 # --- The builder without side effects ------------------------------------------------

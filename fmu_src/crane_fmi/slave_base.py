@@ -195,6 +195,13 @@ class TableSlave:
         if self._status is not None:
             self._status.failed = bool(value)
 
+    def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
+        # pythonfmu 0.7.0 drops every message while the host's logging is off, and keeps
+        # the text of every message it took from the queue (clearLogBuffer: a reference
+        # never released): not queued then
+        if self._status is None or self._status.logging:
+            super().log(msg, status, category, debug)
+
     # ----------------------------------------------------------- hooks for models
     def initialize_model(self, parameters: Dict[str, float]) -> None:
         """Build the model from final parameter values and set initial outputs.

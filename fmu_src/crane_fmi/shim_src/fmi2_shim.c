@@ -174,6 +174,7 @@ typedef struct {
 typedef struct {
     double time;                    /* where the last completed step ended, or the start */
     int failed;                     /* the slave is in its failed state */
+    int logging;                    /* written here: pythonfmu passes messages on (loggingOn) */
 } SlaveStatus;
 
 typedef struct {
@@ -187,6 +188,7 @@ typedef struct {
     FastPath fast;                  /* TruckCrane's steps in C (fast_path.c) */
     SlaveStatus slave;              /* written by the slave, once it asked for it */
     int slave_known;                /* the slave asked (crane_shim_slave_status) */
+    int logging_on;                 /* pythonfmu's logger passes messages on (else drops all) */
     VrMemo memo[VR_MEMO];
     unsigned memo_next;
 } Shim;
@@ -257,6 +259,7 @@ FMI2_EXPORT SlaveStatus *crane_shim_slave_status(int size)
     if (!s || size != (int)sizeof s->slave)
         return NULL;
     s->slave.time = 0.0, s->slave.failed = 0;
+    s->slave.logging = s->logging_on;
     s->slave_known = 1;
     return &s->slave;
 }
@@ -435,6 +438,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->to_inner = s->cb;
     s->to_inner.logger = forward;
     s->to_inner.componentEnvironment = s;
+    s->logging_on = loggingOn != 0;
     Shim *outer = constructing;
     constructing = s;
     s->inner = inner_fmi2Instantiate(utf8_name, fmuType, fmuGUID, folder, &s->to_inner, visible, loggingOn);
@@ -489,7 +493,10 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
     NEED(n == 0 || categories, "fmi2SetDebugLogging", "categories is NULL with nCategories > 0")
     for (size_t i = 0; i < n; i++)
         NEED(categories[i], "fmi2SetDebugLogging", "a category is NULL")
-    return seen(s, inner_fmi2SetDebugLogging(s->inner, loggingOn, n, categories));
+    fmi2Status status = seen(s, inner_fmi2SetDebugLogging(s->inner, loggingOn, n, categories));
+    if (status == fmi2OK)
+        s->logging_on = s->slave.logging = loggingOn != 0;
+    return status;
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
