@@ -8,7 +8,6 @@ tests/ssp_probe_fmu.c; no engine starts, so these tests take well under a second
 """
 import os
 import shutil
-from pathlib import Path
 
 import pytest
 from lxml import etree
