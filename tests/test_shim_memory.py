@@ -1,5 +1,5 @@
-"""What the pythonfmu FMUs leave behind per instance, in a C host without Python
-(tests/cycle_host.c; issue 23 item 10).
+"""What the pythonfmu FMUs leave behind per instance, and at exit, in a C host without
+Python (tests/cycle_host.c; issue 23 items 10 and 6).
 
 pythonfmu 0.7.0's findClass() leaks, per instantiation, a list of the __mro__ of every
 class in the slave script's re-run namespace and the repr of each entry with its bytes,
@@ -13,6 +13,13 @@ Here: 300 cycles with PYTHONMALLOC=malloc, so that glibc's bytes in use count ev
 Python object without pymalloc's arenas (measured: 0.98 kB per cycle after the fixes,
 5.4 kB before; the bound is 2.5 kB, twice and a half the figure after, half the one
 before).
+
+At exit() pythonfmu's library released its interpreter state a second time, after
+glibc had run its static destructors: a write into freed memory, reported by a later
+free() as "corrupted unsorted chunks" or "corrupted double-linked list" (rc 134, in
+numpy's libgfortran clean-up; 2 of 5 runs of 60 cycles with PYTHONMALLOC=malloc, and a
+5,000-cycle run of bench_memory without it). The shim now drops that state first
+(fmi2_shim.c, finalize_inner_first); memcheck sees one instance's life and the exit.
 """
 from __future__ import annotations
 
@@ -26,7 +33,8 @@ import pytest
 
 from cli_fixtures import crane_fmu  # noqa: F401  (session fixture: TruckCrane built once)
 from crane_fmi import shim_build
-from tools import need
+from standalone_truck_crane_lib import flavour_dirs  # noqa: F401  (session fixture)
+from tools import need, need_tool
 
 TESTS = Path(__file__).resolve().parent
 #: bytes in use per create/free cycle (kB), after 50 cycles of warm-up
@@ -67,3 +75,34 @@ def test_create_free_cycles_leave_under_a_few_hundred_bytes_each(crane_fmu, tmp_
     print(f"\n{f['cycles']} cycles: {per_cycle:.2f} kB in use per cycle "
           f"(RSS {(f['rss_kb_after'] - f['rss_kb_after_warmup']) / f['cycles']:.2f} kB)")
     assert f["malloc_kb_after_warmup"] > 0 and per_cycle < MAX_KB_PER_CYCLE
+
+
+def invalid_accesses(report: str) -> list:
+    """valgrind's Invalid read/write/free records whose first frame outside the C
+    library and the dynamic loader is in pythonfmu's library, the shim or the host
+    (the loader's own strncmp reads are valgrind's false positives)."""
+    import re
+    system = ("libc.so", "vgpreload", "ld-linux", "rtld", "dl-", "strcmp-", "libstdc++")
+    records, current = [], None
+    for line in report.splitlines():
+        body = re.sub(r"^==\d+== ?", "", line).strip()
+        if body.startswith(("Invalid read", "Invalid write", "Invalid free", "Mismatched")):
+            current = [body]
+            records.append(current)
+        elif current is not None and re.match(r"(at|by) 0x", body):
+            current.append(body)
+        elif not body:
+            current = None
+    return [r[:6] for r in records
+            if any(x in next((f for f in r[1:] if not any(s in f for s in system)), "")
+                   for x in ("pythonfmu-export", "CraneController.so", "cycle_host"))]
+
+
+def test_an_instance_and_the_exit_are_clean_under_memcheck(flavour_dirs, tmp_path):
+    valgrind = need_tool("valgrind", why="runs the C host under memcheck")
+    binary, uri, guid = extracted(flavour_dirs["pythonfmu"] / "CraneController.fmu", tmp_path / "fmu")
+    env = dict(os.environ, PYTHONMALLOC="malloc")
+    res = subprocess.run([valgrind, "--num-callers=30", "--leak-check=no", str(c_host(tmp_path, "cycle_host.c")),
+                          str(binary), uri, guid, "0", "1"], capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0 and "cycles=1" in res.stdout, (res.returncode, res.stderr[-3000:])
+    assert not invalid_accesses(res.stderr), invalid_accesses(res.stderr)

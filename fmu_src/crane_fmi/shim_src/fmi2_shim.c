@@ -103,6 +103,7 @@ static void lock(void) { AcquireSRWLockExclusive(&registry_lock); }
 static void unlock(void) { ReleaseSRWLockExclusive(&registry_lock); }
 #else
 static void *inner_lib;
+static void (*inner_finalize)(void);
 
 /* Unloaded with this library, as pythonfmu's own was when it was the FMU's binary: a
  * host that extracts and loads the FMU afresh for every run (fmpy's simulate_fmu)
@@ -111,6 +112,22 @@ __attribute__((destructor)) static void unload_inner(void)
 {
     if (inner_lib)
         dlclose(inner_lib);
+    inner_lib = NULL;
+}
+
+/* pythonfmu's library drops its interpreter state (a static shared_ptr) in its ELF
+ * destructor (onLibraryUnload -> finalizePythonInterpreter: pyState = nullptr). At
+ * dlclose that runs before its C++ static destructors; at exit() glibc runs the static
+ * destructors first, the shared_ptr's among them, and the ELF destructors after, so
+ * the assignment releases the freed control block again: a write into freed memory,
+ * which a later free() reports ("corrupted unsorted chunks", "corrupted double-linked
+ * list": numpy's libgfortran at exit, rc 134; with PYTHONMALLOC=malloc after every run
+ * of 50 and more instances). Registered with atexit() after that library was loaded,
+ * this runs before its static destructors and leaves them a null shared_ptr. */
+static void finalize_inner_first(void)
+{
+    if (inner_lib && inner_finalize)
+        inner_finalize();
 }
 
 static void load_inner(void)
@@ -141,6 +158,9 @@ static void load_inner(void)
     if (!(inner_##f = (__typeof__(f) *)dlsym(lib, #f)) && !load_error[0]) \
         snprintf(load_error, sizeof load_error, "%s does not export %s", INNER_NAME, #f);
     FMI2_FUNCTIONS(RESOLVE)
+    inner_finalize = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
+    if (inner_finalize && atexit(finalize_inner_first) != 0)
+        inner_finalize = NULL;
 }
 
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
