@@ -16,7 +16,7 @@ import pytest
 from standalone_truck_crane_lib import flavour_dirs  # noqa: F401  (session fixture: the one build)
 
 ROOT = Path(__file__).resolve().parent.parent
-DOCS = ("README.md", "docs/fmu.md")
+DOCS = ("README.md", "docs/fmu.md", "docs/ssp.md")
 NOT_TESTED = "not tested in this project"
 #: a line a library or the FMU logs: what the snippets must not print
 NOISE = re.compile(r"warning|debug|error|\[info\]|\btrace\b", re.I)
@@ -44,7 +44,8 @@ def test_the_snippets_are_found():
     headings = [(doc, heading) for doc, heading, _ in SNIPPETS]
     assert headings == [("README.md", "Python API"), ("README.md", "The FMU from fmpy"),
                         ("docs/fmu.md", "fmpy"), ("docs/fmu.md", "Ecos (ecospy)"),
-                        ("docs/fmu.md", "libcosim (libcosimpy)")], headings
+                        ("docs/fmu.md", "libcosim (libcosimpy)"), ("docs/ssp.md", "Ecos"),
+                        ("docs/ssp.md", "libcosim")], headings
 
 
 @pytest.mark.parametrize("doc,heading,code", SNIPPETS, ids=[f"{d}:{h}" for d, h, _ in SNIPPETS])
