@@ -44,7 +44,8 @@ _PLATFORM_FLAGS = {"linux64": ("-fPIC", "-fvisibility=hidden", "-pthread"),
                    "win64": ("-static-libgcc",)}       # no libgcc DLL to ship beside it
 _LIBS = {"linux64": ("-ldl", "-lm"), "win64": ()}
 #: C sources per platform: the fast path (steps without Python) is Linux only
-_SOURCES = {"linux64": ("fmi2_shim.c", "host_strings.c", "fast_path.c"), "win64": ("fmi2_shim.c", "host_strings.c")}
+_SOURCES = {"linux64": ("fmi2_shim.c", "host_strings.c", "fast_path.c", "process_lock.c"),
+            "win64": ("fmi2_shim.c", "host_strings.c", "process_lock.c")}
 
 
 def compiler(platform: str) -> str | None:

@@ -21,7 +21,10 @@
  *    host_strings.c) and the instance name as UTF-8, or the instance is refused with
  *    NULL; the slave's messages reach the host's logger with '%' escaped;
  *  - fmi2LastSuccessfulTime and fmi2Terminated are the slave's time and failed state
- *    (SlaveStatus), not pythonfmu's bookkeeping of the host's calls.
+ *    (SlaveStatus), not pythonfmu's bookkeeping of the host's calls;
+ *  - pythonfmu's fmi2Instantiate runs under one lock for the whole process, shared by
+ *    every FMU's copy of the shim (process_lock.c), and its library's interpreter state
+ *    is dropped before its static destructors at exit (finalize_inner_first).
  *
  * crane_fmi/shim_build.py writes shim_config.h, which defines SHIM_LIBPYTHON (the
  * building interpreter's libpython) and SHIM_LIBPYTHON_SONAME (tried where that path
@@ -47,6 +50,7 @@
 #include "fast_path.h"
 #include "fmi2_shim.h"
 #include "host_strings.h"
+#include "process_lock.h"
 #include "shim_config.h"
 
 extern const char shim_guid[];      /* this FMU's, as in its modelDescription.xml */
@@ -461,7 +465,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->logging_on = loggingOn != 0;
     Shim *outer = constructing;
     constructing = s;
+    /* one at a time in the process, whichever FMU: process_lock.c says why */
+    int held = process_lock();
     s->inner = inner_fmi2Instantiate(utf8_name, fmuType, fmuGUID, folder, &s->to_inner, visible, loggingOn);
+    process_unlock(held);
     constructing = outer;
     free(folder), free(utf8_name);                      /* pythonfmu keeps copies */
     if (!s->inner) {
