@@ -8,7 +8,10 @@ static mutex guards the other: both started the interpreter (a crash, or "Fatal 
 error: pyinit_core_reconfigure"), or their slave scripts' imports interleaved and one
 dropped the other's modules (findClass KeyError('crane_fmi.slave_base'), a wrong "is not
 bundled" refusal). Measured before the shim's process-wide lock (process_lock.c): the C
-host failed 5 of 5 runs, the Python host 4 of 6; after: 8 of 8 and 6 of 6 ran.
+host failed 5 of 5 runs, the Python host 4 of 6; after: 8 of 8 and 6 of 6 ran. A host
+that calls fmi2Instantiate holding the GIL (ctypes.PyDLL) must not wait for that lock
+while another thread holds it and waits for the GIL (it deadlocked until the waiter let
+the GIL go: 3 of 3 runs).
 """
 from __future__ import annotations
 
@@ -52,3 +55,19 @@ def test_python_threads_instantiate_two_fmus_at_once(flavour_dirs, tmp_path):
         if res.returncode != 0 or not lines or lines[-1]["errors"] or lines[-1]["log"]:
             failed.append((run, res.returncode, lines[-1] if lines else res.stderr[-1500:]))
     assert not failed, f"{len(failed)} of {RUNS} runs failed; first: {failed[0]}"
+
+
+def test_threads_that_hold_the_gil_while_they_instantiate_do_not_deadlock(flavour_dirs, tmp_path):
+    fmus = [str(flavour_dirs["pythonfmu"] / f"{name}.fmu") for name in PAIR]
+    failed = []
+    for run in range(RUNS // 2):
+        try:
+            res = subprocess.run([sys.executable, str(TESTS / "threads_driver.py"), "gil", "3", *fmus],
+                                 capture_output=True, text=True, cwd=tmp_path, timeout=60)
+        except subprocess.TimeoutExpired:
+            failed.append((run, "deadlocked: no answer in 60 s"))
+            continue
+        lines = [json.loads(x) for x in res.stdout.splitlines() if x.startswith("{")]
+        if res.returncode != 0 or not lines or lines[-1]["errors"] or lines[-1]["log"]:
+            failed.append((run, res.returncode, lines[-1] if lines else res.stderr[-1500:]))
+    assert not failed, f"{len(failed)} of {RUNS // 2} runs failed; first: {failed[0]}"

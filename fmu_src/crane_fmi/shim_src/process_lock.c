@@ -19,13 +19,17 @@
  *    Where sockets are not allowed (a sandbox), only this copy's mutex is taken.
  *  - Windows: a named mutex "Local\crane-fmu-shim-<process id>" (CreateMutexW opens the
  *    one mutex of that name for every copy).
+ * A thread that holds Python's GIL (a host calling through ctypes.PyDLL or a C
+ * extension that keeps it) lets it go while it waits (Linux): the holder of this lock
+ * needs the GIL to finish, so the lock is always taken before the GIL, never after.
  */
 #ifdef _WIN32
 #define _WIN32_WINNT 0x0600        /* InitOnceExecuteOnce */
 #include <windows.h>
 #include <wchar.h>
 #else
-#define _GNU_SOURCE                /* SOCK_CLOEXEC */
+#define _GNU_SOURCE                /* SOCK_CLOEXEC, RTLD_DEFAULT */
+#include <dlfcn.h>
 #include <errno.h>
 #include <pthread.h>
 #include <stddef.h>
@@ -94,10 +98,34 @@ static int bind_name(void)
     }
 }
 
+/* The calling thread's Python thread state if it holds the GIL (released now), else
+ * NULL. Python's functions are looked up in the global scope, where the shim (or the
+ * host) put libpython; without an interpreter nobody holds a GIL. */
+static void *release_gil(void)
+{
+    int (*initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    void *(*this_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyGILState_GetThisThreadState");
+    void *(*current)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "_PyThreadState_UncheckedGet");
+    void *(*save)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    if (!current)               /* its name from Python 3.13 on */
+        current = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyThreadState_GetUnchecked");
+    if (!initialized || !this_thread || !current || !save || !dlsym(RTLD_DEFAULT, "PyEval_RestoreThread") ||
+        !initialized())
+        return NULL;
+    void *mine = this_thread();
+    return mine && mine == current() ? save() : NULL;
+}
+
 int process_lock(void)
 {
+    void *python = release_gil();
     pthread_mutex_lock(&copy_lock);
-    return bind_name();
+    int held = bind_name();
+    if (python) {
+        void (*restore)(void *) = (void (*)(void *))dlsym(RTLD_DEFAULT, "PyEval_RestoreThread");
+        restore(python);        /* there: release_gil looked */
+    }
+    return held;
 }
 
 void process_unlock(int held)
