@@ -440,9 +440,11 @@ def classes_cases(md, unzipped, n=15):
     worst = [run_once(md, unzipped, f"cycle{i}")["worst"] for i in range(n)]
     gc.collect()
     name = md.coSimulation.modelIdentifier
-    emit(dict(case="classes", worst=worst,
-              classes=sum(1 for o in gc.get_objects() if isinstance(o, type) and o.__name__ == name
-                          and any(b.__name__ == "Fmi2Slave" for b in o.__mro__[1:]))))
+    found = [o for o in gc.get_objects() if isinstance(o, type) and o.__name__ == name
+             and any(b.__name__ == "Fmi2Slave" for b in o.__mro__[1:])]
+    # the stand-in pythonfmu's findClass is shown (pythonfmu_compat._find_class_namespace)
+    stand_in = [o for o in found if type(o).__name__ == "_FindClassStandIn"]
+    emit(dict(case="classes", worst=worst, classes=len(found) - len(stand_in), stand_ins=len(stand_in)))
 
 
 def main(argv):

@@ -149,7 +149,7 @@ def test_instantiations_of_one_extraction_keep_one_slave_class(hostile_fmus, nam
     # in the 10th instantiation)
     (r,) = drive("classes", hostile_fmus[name], cwd=tmp_path)
     assert r["worst"] == [FMI_OK] * 15, r
-    assert r["classes"] == 1, r
+    assert r["classes"] == 1 and r["stand_ins"] == 1, r      # and the one stand-in findClass sees
 
 
 MARKER = """
