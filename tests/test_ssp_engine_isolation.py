@@ -223,3 +223,22 @@ def test_the_probe_fmu_under_address_and_undefined_behaviour_sanitizers(tmp_path
                     str(ROOT / "tests" / "ssp_probe_fmu.c")], check=True, capture_output=True, text=True)
     proc = subprocess.run([str(host)], capture_output=True, text=True, timeout=60)
     assert (proc.returncode, proc.stdout, proc.stderr) == (0, "ok\n", "")
+
+
+def test_what_the_child_sends_is_parsed_json_and_only_known_error_types_are_raised():
+    # the channel carries JSON, never pickles: an error crosses as {type, message} and is
+    # raised as itself only for the allowed types, else as a RuntimeError naming it
+    import inspect
+    import json
+
+    from crane_cosim.ssp import SSPError
+    from crane_cosim.ssp import engine_process as ep
+    assert "pickle" not in inspect.getsource(ep).replace("never unpickled", "")
+    for error in (SSPError("bad package"), RuntimeError("refused"), KeyError("x")):
+        back = ep._error(json.loads(json.dumps(ep._error_message(error))))
+        expected = type(error) if type(error).__name__ in ep.ERROR_TYPES else RuntimeError
+        assert type(back) is expected, (error, back)
+        assert str(error) in str(back)
+    for junk in ({"type": "SystemExit", "message": "0"}, {"type": "SSPError"}, "text", None, [1, 2]):
+        back = ep._error(junk)
+        assert type(back) is RuntimeError, (junk, back)

@@ -9,13 +9,15 @@ would end the run without a word and lose the result the caller holds.  So
 the package, builds :class:`~crane_cosim.ssp.ecos_engine.EcosEngine` or
 :class:`~crane_cosim.ssp.libcosim_engine.LibcosimEngine` and answers
 ``initialize``/``step``/``close`` requests over a socket pair with the recorded
-row.  This process keeps the loop, the recorder and the CSV writer
+row. Messages are JSON (numbers round-trip exactly, NaN included): what comes back
+from a process that runs others' FMUs is parsed, never unpickled.  This process keeps the loop, the recorder and the CSV writer
 (:mod:`crane_cosim.drive`, :mod:`crane_cosim.results_csv`), so every row the
 engine delivered is written whatever becomes of the child.
 
 * An error the engine raises (an ``SSPError``, an FMU's refusal as
-  RuntimeError, ...) is raised here as it was raised there: same type, same
-  message, same exit status.
+  RuntimeError, ...) is raised here as it was raised there: same type (of
+  :data:`ERROR_TYPES`; any other as RuntimeError naming it), same message, same
+  exit status.
 * A child that dies (a signal, or an exit without an answer) raises
   :class:`EngineCrashed`: one line naming the engine, the signal and what it was
   doing.
@@ -29,8 +31,8 @@ Windows the engines run in this process as before.
 """
 from __future__ import annotations
 
+import json
 import os
-import pickle
 import signal
 import socket
 import subprocess
@@ -38,16 +40,20 @@ import sys
 import traceback
 from multiprocessing.connection import Connection
 
+from .errors import SSPError
+
 
 ENGINE_NAMES = {"ecos": "Ecos", "libcosim": "libcosim"}
 CLOSE_TIMEOUT = 30.0
 """Seconds a child may take to close its engine and exit before it is killed."""
 SUPPORTED = os.name == "posix"
 
-_BOOTSTRAP = ("import signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+_BOOTSTRAP = ("import json, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
               "from multiprocessing.connection import Connection; "
-              "channel = Connection(int(sys.argv[1])); sys.path[:] = channel.recv(); "
+              "channel = Connection(int(sys.argv[1])); sys.path[:] = json.loads(channel.recv_bytes()); "
               "from crane_cosim.ssp.engine_process import serve; serve(channel)")
+#: the error types that cross from the child as themselves (their message is their one argument)
+ERROR_TYPES = {cls.__name__: cls for cls in (SSPError, RuntimeError, ValueError, OSError)}
 
 
 class EngineCrashed(RuntimeError):
@@ -61,13 +67,27 @@ def _signal_name(number):
         return f"signal {number}"
 
 
-def _portable(error):
-    """``error`` if it survives pickling, else a RuntimeError with its type and message."""
-    try:
-        pickle.loads(pickle.dumps(error))
-        return error
-    except Exception:
-        return RuntimeError(f"{type(error).__name__}: {error}")
+def _send(channel, message):
+    channel.send_bytes(json.dumps(message).encode())
+
+
+def _receive(channel):
+    return json.loads(channel.recv_bytes().decode())
+
+
+def _error_message(error) -> dict:
+    """What the child sends for an engine's error."""
+    name = type(error).__name__
+    if ERROR_TYPES.get(name) is type(error):
+        return {"type": name, "message": str(error)}
+    return {"type": "RuntimeError", "message": f"{name}: {error}"}
+
+
+def _error(answer) -> Exception:
+    """The parent's exception for the child's error message (parsed, checked)."""
+    if not isinstance(answer, dict) or not isinstance(answer.get("message"), str):
+        return RuntimeError(f"unreadable error from the engine's process: {answer!r:.200}")
+    return ERROR_TYPES.get(answer.get("type"), RuntimeError)(answer["message"])
 
 
 class EngineProcess:
@@ -104,7 +124,7 @@ class EngineProcess:
             theirs.close()
         self._channel = Connection(ours.detach())
         try:
-            self._channel.send(list(sys.path))
+            _send(self._channel, list(sys.path))
             self._call("loading the package", "open", engine, str(package), str(directory), variant,
                        parameter_set, self.recorded, step_size)
         except BaseException:
@@ -138,12 +158,12 @@ class EngineProcess:
     def _call(self, what, *request):
         """Send ``request``; the answer's value, or raise the engine's error or :class:`EngineCrashed`."""
         try:
-            self._channel.send(request)
-            kind, value = self._channel.recv()
-        except (EOFError, OSError):
+            _send(self._channel, list(request))
+            kind, value = _receive(self._channel)
+        except (EOFError, OSError, ValueError):     # ValueError: not JSON, or not a pair
             raise self._died(what) from None
         if kind == "error":
-            raise value
+            raise _error(value)
         return value
 
     def initialize(self, start_time, stop_time):
@@ -166,11 +186,11 @@ class EngineProcess:
         try:
             if not self._channel.closed:
                 try:
-                    self._channel.send(("close",))
-                    kind, value = self._channel.recv()
+                    _send(self._channel, ["close"])
+                    kind, value = _receive(self._channel)
                     if kind == "error":
-                        self.closing_error = value
-                except (EOFError, OSError):    # it had ended (after refusing to open)
+                        self.closing_error = _error(value)
+                except (EOFError, OSError, ValueError):    # it had ended (after refusing to open)
                     pass
                 self._channel.close()
             status = self._wait(process)
@@ -204,7 +224,7 @@ def serve(channel):
     try:
         while True:
             try:
-                request = channel.recv()
+                request = _receive(channel)
             except (EOFError, OSError):         # the parent is gone
                 break
             kind, arguments = request[0], request[1:]
@@ -223,9 +243,9 @@ def serve(channel):
                     value = [row[name] for name in recorded]
                 answer = ("ok", value)
             except Exception as error:
-                answer = ("error", _portable(error))
+                answer = ("error", _error_message(error))
             try:
-                channel.send(answer)
+                _send(channel, answer)
             except OSError:                     # the parent is gone
                 break
             if kind == "close" or (kind == "open" and answer[0] == "error"):
