@@ -109,9 +109,9 @@ static void unlock(void) { ReleaseSRWLockExclusive(&registry_lock); }
 static void *inner_lib;
 static void (*inner_finalize)(void);
 
-/* Unloaded with this library, as pythonfmu's own was when it was the FMU's binary: a
- * host that extracts and loads the FMU afresh for every run (fmpy's simulate_fmu)
- * would otherwise keep one more copy of it per run (measured: 295 kB per run). */
+/* Our reference to pythonfmu's library, given back at unload. (glibc keeps that library
+ * loaded all the same: its STB_GNU_UNIQUE symbols make it NODELETE, so a host that
+ * extracts and loads the FMU afresh for every run keeps one copy per extraction.) */
 __attribute__((destructor)) static void unload_inner(void)
 {
     if (inner_lib)
@@ -127,7 +127,10 @@ __attribute__((destructor)) static void unload_inner(void)
  * which a later free() reports ("corrupted unsorted chunks", "corrupted double-linked
  * list": numpy's libgfortran at exit, rc 134; with PYTHONMALLOC=malloc after every run
  * of 50 and more instances). Registered with atexit() after that library was loaded,
- * this runs before its static destructors and leaves them a null shared_ptr. */
+ * this runs before its static destructors and leaves them a null shared_ptr. That
+ * library is never unloaded (its STB_GNU_UNIQUE symbols make it NODELETE), so neither
+ * is this one once it loaded it (load_inner): a host that unloads the FMU (fmpy's
+ * freeInstance) would take this handler with it and leave the crash at exit. */
 static void finalize_inner_first(void)
 {
     if (inner_lib && inner_finalize)
@@ -163,6 +166,8 @@ static void load_inner(void)
         snprintf(load_error, sizeof load_error, "%s does not export %s", INNER_NAME, #f);
     FMI2_FUNCTIONS(RESOLVE)
     inner_finalize = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
+    if (inner_finalize && !dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE))
+        inner_finalize = NULL;      /* this library could go before exit: no handler */
     if (inner_finalize && atexit(finalize_inner_first) != 0)
         inner_finalize = NULL;
 }
