@@ -4,7 +4,6 @@ fmi2Fatal; a native library without the kernels' symbols falls back to the Pytho
 kernels with one logged line. FMU behaviour through fmpy's FMU2Slave in a subprocess."""
 import json
 import re
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -14,6 +13,7 @@ import pytest
 
 from cli_fixtures import crane_fmu  # noqa: F401  (session fixture)
 from standalone_truck_crane_lib import as_the_layer_logs, crane_fmus, flavour_dirs  # noqa: F401
+from tools import c_compiler
 from truck_crane.model import CraneModel
 from truck_crane.parameters import PARAMETERS, resolve_parameters
 from truck_crane.statics import SOFT_LIMIT, EquilibriumError, initial_state
@@ -105,11 +105,10 @@ def test_a_malformed_parameter_table_is_an_error_naming_file_and_line(crane_fmu,
 
 # ---- a native library without the kernels ---------------------------------------------------
 def test_a_library_without_the_kernels_falls_back_to_python_with_one_line(crane_fmu, tmp_path):  # noqa: F811
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc is needed to make the stand-in library")
+    cc = c_compiler("makes the stand-in library")
     stub = tmp_path / "stub.so"
     (tmp_path / "stub.c").write_text("int crane_nothing(void) { return 0; }\n")
-    subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(stub), str(tmp_path / "stub.c")], check=True)
+    subprocess.run([cc, "-shared", "-fPIC", "-o", str(stub), str(tmp_path / "stub.c")], check=True)
     swapped = []
 
     def swap(name, data):
