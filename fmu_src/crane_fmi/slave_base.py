@@ -198,8 +198,10 @@ class TableSlave:
     def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
         # pythonfmu 0.7.0 drops every message while the host's logging is off, and keeps
         # the text of every message it took from the queue (clearLogBuffer: a reference
-        # never released): not queued then
-        if self._status is None or self._status.logging:
+        # never released): not queued then, but for errors, which an in-process host
+        # reads from Fmi2Slave.log (crane_cosim.ssp.ecos_engine) and which come once per
+        # refusal, not per step
+        if self._status is None or self._status.logging or int(status) >= int(Fmi2Status.error):
             super().log(msg, status, category, debug)
 
     # ----------------------------------------------------------- hooks for models
