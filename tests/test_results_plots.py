@@ -136,6 +136,19 @@ def test_event_markers_are_each_commanded_drives_window_by_its_name(runs, captur
         assert events == expected, (stem, events)
 
 
+@pytest.mark.parametrize("name", ["slew_90", "luff_and_telescope"])
+def test_run_and_demo_mark_the_scenarios_command_windows(runs, captured, tmp_path, name, capsys):
+    """`truck-crane run`/`demo` plot with the scenario's commands: the windows as the file
+    states them (the motion's stop lies later, where the drive has decelerated)."""
+    from crane_cosim import cli
+    scenario, result = runs[name]
+    cli._summary_and_plots(scenario, result, tmp_path)
+    expected = {f"{drive} {edge} ({time:.2f} s)" for drive, times in WINDOWS[name].items()
+                for edge, time in zip(("start", "stop"), times)}
+    events = {label for label in line_labels(captured["support_loads"]) if label.endswith(" s)") and " st" in label}
+    assert events == expected, events
+
+
 @pytest.mark.parametrize("name", ["slew_90", "overload_liftoff"])
 def test_without_its_scenario_the_markers_follow_each_drives_own_motion(runs, captured, tmp_path, name):
     """A CSV plotted without its scenario: the drive that moved, never a hoist that did not."""

@@ -277,8 +277,9 @@ def _summary_and_plots(scenario, result, out, plots=True) -> list:
     p = resolve_parameters(scenario.parameters)
     warning = (f"STATICALLY UNSTABLE: load {s.load_mass / 1e3:g} t > tipping load {s.tipping_load / 1e3:.3f} t"
                if s.statically_unstable else "")
+    # the drive windows marked come from the scenario's commands, each drive by its name
     return plot_result(result, out, title=scenario.name, hook_load=s.static_hook_load, warning=warning,
-                       allowable_pressure=p["ground.allowable_pressure"])
+                       allowable_pressure=p["ground.allowable_pressure"], commands=scenario.commands)
 
 
 def cmd_run(args) -> int:
