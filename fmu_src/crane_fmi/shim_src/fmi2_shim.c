@@ -37,9 +37,11 @@
 #include <windows.h>
 #define INNER_NAME L"pythonfmu-export.dll"
 #else
-#define _GNU_SOURCE                /* dladdr, RTLD_DEFAULT */
+#define _GNU_SOURCE                /* dladdr, dlinfo, dl_iterate_phdr, RTLD_DEFAULT */
 #include <dlfcn.h>
+#include <link.h>
 #include <pthread.h>
+#include <stdint.h>
 #define INNER_NAME "libpythonfmu-export.so"
 #endif
 #include <stdarg.h>
@@ -108,15 +110,30 @@ static void unlock(void) { ReleaseSRWLockExclusive(&registry_lock); }
 #else
 static void *inner_lib;
 static void (*inner_finalize)(void);
+extern int __cxa_atexit(void (*)(void *), void *, void *);
 
-/* Our reference to pythonfmu's library, given back at unload. (glibc keeps that library
- * loaded all the same: its STB_GNU_UNIQUE symbols make it NODELETE, so a host that
- * extracts and loads the FMU afresh for every run keeps one copy per extraction.) */
+/* Unloaded with this library, as pythonfmu's own was when it was the FMU's binary: a
+ * host that extracts and loads the FMU afresh for every run (fmpy's simulate_fmu)
+ * would otherwise keep one more copy of it per run (measured: 295 kB per run). */
 __attribute__((destructor)) static void unload_inner(void)
 {
-    if (inner_lib)
-        dlclose(inner_lib);
-    inner_lib = NULL;
+    void *lib = inner_lib;
+    inner_lib = NULL, inner_finalize = NULL;    /* finalize_inner_first: nothing left to do */
+    if (lib)
+        dlclose(lib);
+}
+
+/* Is the library loaded at base address `base` the first copy of pythonfmu's library
+ * in the process (dl_iterate_phdr lists the objects in load order)? */
+static int first_of_name(struct dl_phdr_info *info, size_t size, void *data)
+{
+    uintptr_t *base = data;
+    const char *name = info->dlpi_name, *slash = name ? strrchr(name, '/') : NULL;
+    (void)size;
+    if (!slash || strcmp(slash + 1, INNER_NAME) != 0)
+        return 0;
+    *base = *base == (uintptr_t)info->dlpi_addr;   /* 1: ours is the first; stop either way */
+    return 1;
 }
 
 /* pythonfmu's library drops its interpreter state (a static shared_ptr) in its ELF
@@ -127,10 +144,11 @@ __attribute__((destructor)) static void unload_inner(void)
  * which a later free() reports ("corrupted unsorted chunks", "corrupted double-linked
  * list": numpy's libgfortran at exit, rc 134; with PYTHONMALLOC=malloc after every run
  * of 50 and more instances). Registered with atexit() after that library was loaded,
- * this runs before its static destructors and leaves them a null shared_ptr. That
- * library is never unloaded (its STB_GNU_UNIQUE symbols make it NODELETE), so neither
- * is this one once it loaded it (load_inner): a host that unloads the FMU (fmpy's
- * freeInstance) would take this handler with it and leave the crash at exit. */
+ * this runs before its static destructors and leaves them a null shared_ptr. The
+ * process's first copy of that library stays loaded when this one goes (its
+ * STB_GNU_UNIQUE symbols make it NODELETE; later copies go with their shims), so for
+ * it the same call is also registered for the program, with pythonfmu's own function
+ * (pinned: it is there at exit; the System V ABI ignores the unused argument). */
 static void finalize_inner_first(void)
 {
     if (inner_lib && inner_finalize)
@@ -166,10 +184,16 @@ static void load_inner(void)
         snprintf(load_error, sizeof load_error, "%s does not export %s", INNER_NAME, #f);
     FMI2_FUNCTIONS(RESOLVE)
     inner_finalize = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
-    if (inner_finalize && !dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE))
-        inner_finalize = NULL;      /* this library could go before exit: no handler */
     if (inner_finalize && atexit(finalize_inner_first) != 0)
         inner_finalize = NULL;
+    struct link_map *map = NULL;
+    uintptr_t first = 0;
+    if (inner_finalize && dlinfo(lib, RTLD_DI_LINKMAP, &map) == 0 && map) {
+        first = (uintptr_t)map->l_addr;
+        if (dl_iterate_phdr(first_of_name, &first) == 1 && first == 1 &&
+            dlopen(path, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE))
+            __cxa_atexit((void (*)(void *))inner_finalize, NULL, NULL);
+    }
 }
 
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
