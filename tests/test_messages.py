@@ -3,6 +3,7 @@ not tipping; a damaged parameter table is an error naming the file and the line,
 fmi2Fatal; a native library without the kernels' symbols falls back to the Python
 kernels with one logged line. FMU behaviour through fmpy's FMU2Slave in a subprocess."""
 import json
+import os
 import re
 import subprocess
 import sys
@@ -124,3 +125,25 @@ def test_a_library_without_the_kernels_falls_back_to_python_with_one_line(crane_
     assert "lacks the symbols crane_generators" in warnings[0] and "the Python kernels run instead" in warnings[0]
     assert "undefined symbol" not in json.dumps(rec)
     assert any("python kernel" in m for s, m in rec["messages"] if s == 0)
+
+
+# ---- a damaged ad16.toml in the installed package: the command line -------------------------
+def test_a_damaged_installed_table_is_one_error_line_from_the_command_line(tmp_path):
+    # the table is read when truck_crane.parameters is imported: before, every command
+    # ended in a traceback (TOMLDecodeError)
+    import shutil
+    src = tmp_path / "fmu_src"
+    shutil.copytree(Path(__file__).resolve().parent.parent / "fmu_src", src,
+                    ignore=shutil.ignore_patterns("__pycache__", "_native", "*.so"))
+    table = src / "truck_crane" / "data" / "ad16.toml"
+    lines = table.read_text().splitlines()
+    lines[10] = "this is not = = toml"
+    table.write_text("\n".join(lines) + "\n")
+    env = dict(os.environ, PYTHONPATH=str(src), TRUCK_CRANE_NATIVE_BUILD="0")
+    done = subprocess.run([sys.executable, "-m", "crane_cosim", "params", "load.mass"], capture_output=True,
+                          text=True, cwd=tmp_path, env=env, timeout=120)
+    assert done.returncode == 1, (done.returncode, done.stderr)
+    err = done.stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert re.match(r"error: the parameter table .*ad16\.toml cannot be read: not valid TOML \(.*at line 11, "
+                    r"column \d+\)\); reinstall", err[0]), err[0]

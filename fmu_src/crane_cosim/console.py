@@ -18,6 +18,11 @@ def run() -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except ValueError as exc:      # the installed ad16.toml is damaged (read at import)
+        if type(exc).__name__ != "ParameterTableError":
+            raise
+        print(f"error: {exc}; reinstall truck-crane-fmu (pip install) or restore the file", file=sys.stderr)
+        return 1
     try:
         return cli_main()
     except KeyboardInterrupt:

@@ -92,15 +92,26 @@ def parse_table(directory: str = DATA_DIR) -> dict:
     return groups
 
 
+class ParameterTableError(ValueError):
+    """ad16.toml is missing, not TOML or lacks an entry's field: one line naming the file
+    (and, for TOML, the line and column)."""
+
+
 def _load_table() -> dict[str, Parameter]:
     table = {}
-    for group, entries in parse_table().items():
-        for key, e in entries.items():
-            name = f"{group}.{key}"
-            table[name] = Parameter(name=name, value=e["value"], unit=e["unit"],
-                                    min=e["min"], max=e["max"],
-                                    description=e["description"], basis=e["basis"],
-                                    type=e.get("type", "Real"))
+    try:
+        for group, entries in parse_table().items():
+            for key, e in entries.items():
+                name = f"{group}.{key}"
+                table[name] = Parameter(name=name, value=e["value"], unit=e["unit"],
+                                        min=e["min"], max=e["max"],
+                                        description=e["description"], basis=e["basis"],
+                                        type=e.get("type", "Real"))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:   # TOMLDecodeError: a ValueError
+        why = (f"not valid TOML ({exc})" if type(exc).__name__ == "TOMLDecodeError"
+               else f"{type(exc).__name__}: {exc}")
+        raise ParameterTableError(f"the parameter table {os.path.join(DATA_DIR, TABLE_FILE)} cannot be read: "
+                                  f"{why}") from None
     return table
 
 

@@ -21,15 +21,14 @@ try:
     from truck_crane.parameters import ParameterError, resolve_parameters
     from truck_crane.simulator import CraneSimulator
     _TABLE_PROBLEM = ""
-except (OSError, ValueError, KeyError, TypeError) as _exc:     # TOMLDecodeError is a ValueError
+except (OSError, ValueError, KeyError, TypeError) as _exc:     # truck_crane.parameters.ParameterTableError is one
     import truck_crane as _package
     from crane_fmi.variables import VariableTable, boolean_output, real_input, real_output
     from truck_crane.signals import INPUTS as _INPUTS, OUTPUTS as _OUTPUTS
     import numpy as _np
     _TABLE_FILE = _os.path.join(_os.path.dirname(_os.path.abspath(_package.__file__)), "data", "ad16.toml")
-    _TABLE_PROBLEM = (f"the parameter table {_TABLE_FILE} cannot be read: "
-                      + (f"not valid TOML ({_exc})" if type(_exc).__name__ == "TOMLDecodeError"
-                         else f"{type(_exc).__name__}: {_exc}")
+    _TABLE_PROBLEM = ((str(_exc) if type(_exc).__name__ == "ParameterTableError" else
+                       f"the parameter table {_TABLE_FILE} cannot be read: {type(_exc).__name__}: {_exc}")
                       + "; extract the FMU again, or rebuild it (truck-crane build)")
     _variables = []
     for _s in _INPUTS:
