@@ -152,3 +152,21 @@ def test_a_short_lift_off_stays_red_for_half_a_second_of_video(shipped_runs, fps
     assert len(red_frames) >= 0.5 * fps, red_frames           # at least half a second of video
     assert red_frames == list(range(red_frames[0], red_frames[-1] + 1))      # one stretch
     plt.close(frames.fig)
+
+
+def test_a_failing_ffmpeg_keeps_the_earlier_mp4_and_leaves_no_partial_file(short_csv, tmp_path, monkeypatch, capsys):
+    # the frames go to a temporary name; only a complete file replaces the earlier one
+    fake = tmp_path / "bin" / "ffmpeg"
+    fake.parent.mkdir()
+    fake.write_text("#!/bin/sh\ncat > /dev/null\necho 'Unknown encoder libx264' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(animate_module.shutil, "which", lambda name: str(fake) if name == "ffmpeg" else None)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.mp4").write_bytes(b"the earlier video")
+    assert main(["animate", str(short_csv), "--out", str(out / "a.gif"), "--fps", "4", "--no-progress"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ffmpeg" in err[0] and "Unknown encoder libx264" in err[0], err
+    assert (out / "a.mp4").read_bytes() == b"the earlier video"
+    assert sorted(p.name for p in out.iterdir()) == ["a.gif", "a.mp4"]        # the GIF is complete, no partial
+    assert Image.open(out / "a.gif").n_frames == 7

@@ -11,12 +11,17 @@ result are drawn as bars beside the views, red while a support is lifted.
 
 The geometry (pad positions, boom foot, counterweight) comes from the parameters: the
 AD-16 set, or the overrides of ``--scenario`` (the scenario the result was run with).
-GIF through matplotlib's Pillow writer; an MP4 as well when ``ffmpeg`` is on PATH.
+Each frame is drawn once per file: the figure's static part (axes, ticks, labels,
+legend) once, then only what moves, on matplotlib's Agg canvas (blitting); the GIF is
+written with Pillow, the MP4 (where ``ffmpeg`` is on PATH) by ffmpeg from the raw
+frames. Both go to a temporary name first and replace the file only when complete.
 """
 from __future__ import annotations
 
 import math
+import os
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -177,10 +182,14 @@ class _Frames:
         for i, (x, y) in enumerate(pads0[:, :2]):
             top.annotate(f"S{i}", (x, y), xytext=(6, 6), textcoords="offset points", fontsize=8)
         self.bar_artists = None
+        self.caption = None
         if self.forces is not None:
             self.bar_artists = bars.bar(range(4), self.forces[0], color="tab:green")
             bars.set(xticks=range(4), xticklabels=[f"S{i}" for i in range(4)], ylim=(0, 1.1 * self.forces.max()),
                      ylabel="support load [kN]", title="support loads")
+            # a text of the axes, not its x label: an axis draws its label itself, so a
+            # changing label could not be left out of the static background
+            self.caption = bars.text(0.5, -0.06, "", transform=bars.transAxes, ha="center", va="top")
             bars.plot(range(4), self.forces[0], "_", color="k", ms=18, mew=1.5, label="t = 0")
             bars.grid(True, axis="y", alpha=0.3)
         else:
@@ -193,6 +202,26 @@ class _Frames:
         self.draw(0)
         fig.canvas.draw()
         fig.set_layout_engine("none")           # the layout of frame 0 for every frame: no jitter
+        self.moving = [self.s_chassis, self.s_legs, self.s_stand, self.s_boom, self.s_rope, self.s_load,
+                       self.s_cw, self.s_pads, self.t_chassis, self.t_boom, self.t_rope, self.t_load,
+                       self.t_pads, side.title, fig.suptitle(self.heading)]
+        self.moving += list(self.bar_artists or []) + ([self.caption] if self.caption is not None else [])
+        for artist in self.moving:
+            artist.set_animated(True)
+
+    def render(self, dpi: float, n: int):
+        """Frames 0..n-1 as RGBA arrays at ``dpi``: the static part drawn once, then per
+        frame only what moves (each array is valid until the next is made)."""
+        fig = self.fig
+        fig.set_dpi(dpi)
+        fig.canvas.draw()
+        background = fig.canvas.copy_from_bbox(fig.bbox)
+        for j in range(n):
+            fig.canvas.restore_region(background)
+            self.draw(j)
+            for artist in self.moving:
+                fig.draw_artist(artist)
+            yield np.asarray(fig.canvas.buffer_rgba())
 
     def draw(self, j):
         g, k, u = self.geo[j], self.rows[j], self.dirs[j]
@@ -221,12 +250,53 @@ class _Frames:
         self.s_pads.set_color(colours)
         names = ", ".join(f"S{i}" for i in range(4) if lifted[i])
         self.fig.suptitle(f"{self.heading}   t = {self.t[k]:5.2f} s", fontsize=12)
-        self.bars.set_xlabel(f"{names} lifted" if names else "none lifted",
-                             color="red" if names else "black")
+        if self.caption is not None:
+            self.caption.set_text(f"{names} lifted" if names else "none lifted")
+            self.caption.set_color("red" if names else "black")
         if self.bar_artists is not None:
             for i, b in enumerate(self.bar_artists):
                 b.set_height(self.forces[k, i])
                 b.set_color(colours[i])
+
+
+def _write_gif(frames, path: Path, fps: float, dpi: float, n: int, tick):
+    from PIL import Image
+    images = []
+    for rgba in frames.render(dpi, n):
+        images.append(Image.fromarray(rgba).copy())
+        tick()
+    partial = path.with_name(path.name + ".partial")
+    images[0].save(partial, format="GIF", save_all=True, append_images=images[1:],
+                   duration=int(1000 / fps), loop=0)
+    os.replace(partial, path)
+
+
+def _write_mp4(frames, path: Path, fps: float, dpi: float, n: int, tick, ffmpeg: str):
+    width, height = (int(round(v)) for v in frames.fig.get_size_inches() * dpi)
+    partial = path.with_name(path.name + ".partial")
+    # H.264 in yuv420p (what players take) needs even sides: pad by a pixel where odd
+    argv = [ffmpeg, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}",
+            "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-vcodec", "libx264",
+            "-pix_fmt", "yuv420p", "-f", "mp4", str(partial)]
+    proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        try:
+            for rgba in frames.render(dpi, n):
+                proc.stdin.write(rgba.tobytes())
+                tick()
+            proc.stdin.close()
+        except BrokenPipeError:         # ffmpeg ended early: its own message says why
+            pass
+        err = proc.stderr.read().decode(errors="replace").strip()
+        if proc.wait() != 0 or not proc.stdin.closed:
+            raise OSError(f"ffmpeg could not write {path}: {err.splitlines()[-1] if err else proc.returncode}")
+        os.replace(partial, path)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        if partial.exists():
+            partial.unlink()
 
 
 def animate(result: np.ndarray, out_path, parameters=None, fps: float = 10.0, speed: float = 1.0,
@@ -236,7 +306,6 @@ def animate(result: np.ndarray, out_path, parameters=None, fps: float = 10.0, sp
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FFMpegWriter, PillowWriter
 
     from truck_crane.model import CraneModel
 
@@ -248,21 +317,17 @@ def animate(result: np.ndarray, out_path, parameters=None, fps: float = 10.0, sp
     frames = _Frames(plt, result, CraneModel(dict(parameters or {})), fps, speed, exaggerate, title)
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    targets = [(out, PillowWriter(fps=fps), 80)]
-    if mp4 and shutil.which("ffmpeg"):
-        targets.append((out.with_suffix(".mp4"), FFMpegWriter(fps=fps), 120))
+    ffmpeg = shutil.which("ffmpeg") if mp4 else None
+    targets = [out] + ([out.with_suffix(".mp4")] if ffmpeg else [])
     n = len(frames.rows)
     try:
         with progress(n * len(targets), "animate", "frame", show_progress) as bar:
-            for path, writer, dpi in targets:      # one draw per frame (FuncAnimation.save draws twice)
-                with writer.saving(frames.fig, str(path), dpi):
-                    for j in range(n):
-                        frames.draw(j)
-                        writer.grab_frame()
-                        bar.update(1)
+            _write_gif(frames, out, fps, 80, n, lambda: bar.update(1))
+            if ffmpeg:
+                _write_mp4(frames, targets[1], fps, 120, n, lambda: bar.update(1), ffmpeg)
     finally:
         plt.close(frames.fig)
-    return [path for path, _, _ in targets]
+    return targets
 
 
 def add_arguments(p):
