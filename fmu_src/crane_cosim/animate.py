@@ -295,6 +295,11 @@ def _write_mp4(frames, path: Path, fps: float, dpi: float, n: int, tick, ffmpeg:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        for pipe in (proc.stdin, proc.stderr):
+            try:
+                pipe.close()
+            except BrokenPipeError:     # the unwritten rest of a frame ffmpeg did not take
+                pass
         if partial.exists():
             partial.unlink()
 
